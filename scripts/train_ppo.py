@@ -21,9 +21,9 @@ import gymnasium as gym
 import numpy as np
 
 import tslip_mj.envs  # noqa: F401  (registers the ids)
+from tslip_mj.core.params import SimConfig
 from tslip_mj.envs import STEP_ENV_ID
 from tslip_mj.envs.policies import PaperPolicy
-from tslip_mj.params import SimConfig
 
 
 def make_env(args: argparse.Namespace, timestep: float) -> gym.Env:

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from tslip_mj.metrics import METRIC_KEYS
+from tslip_mj.analysis.metrics import METRIC_KEYS
 
 
 def tslip(*args, timeout=300):

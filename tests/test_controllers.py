@@ -5,8 +5,7 @@ import sys
 
 import numpy as np
 import pytest
-
-from controllers import (
+from tslip_mj.controllers import (
     ApexState,
     PaperController,
     PaperControllerParams,

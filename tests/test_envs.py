@@ -25,18 +25,18 @@ import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from tslip_mj.controllers.pid import PIDGains
+from tslip_mj.controllers.supervisor import PaperControllerParams
+from tslip_mj.controllers.virtual_point import VirtualPoint
 
 import tslip_mj.envs
-from controllers.pid import PIDGains
-from controllers.supervisor import PaperControllerParams
-from controllers.virtual_point import VirtualPoint
-from tslip_mj import callbacks, native
+from tslip_mj import initial_guess, run_controller
+from tslip_mj.core import callbacks, native
+from tslip_mj.core.params import SimConfig, TSLIPParams
+from tslip_mj.core.sim import Phase, Simulation
 from tslip_mj.envs import HIP_ENV_ID, STEP_ENV_ID
-from tslip_mj.envs.common import ground_reaction_force
+from tslip_mj.envs.base import ground_reaction_force
 from tslip_mj.envs.policies import PaperPolicy, VirtualPointHipPolicy
-from tslip_mj.gait import initial_guess, run_controller
-from tslip_mj.params import SimConfig, TSLIPParams
-from tslip_mj.sim import Phase, Simulation
 
 FAST = SimConfig(timestep=1e-3)
 ENV_IDS = (HIP_ENV_ID, STEP_ENV_ID)
@@ -84,7 +84,7 @@ def test_module_prefixed_id_works_in_a_fresh_interpreter() -> None:
     """Gymnasium 1.x does not read entry points: `module:id` imports the package, which registers the ids."""
     code = (
         "import gymnasium as gym\n"
-        "from tslip_mj.params import SimConfig\n"
+        "from tslip_mj.core.params import SimConfig\n"
         "env = gym.make('tslip_mj.envs:tslip_mj/TSLIPStep-v0', sim_config=SimConfig(timestep=1e-3))\n"
         "print(env.spec.max_episode_steps, env.reset(seed=0)[0].shape)\n"
     )

@@ -10,10 +10,9 @@ import matplotlib
 import numpy as np
 import pytest
 
-from tslip_mj import report as rp
+from tslip_mj.analysis.damping import duty_factor_band
 from tslip_mj.cli import main
-from tslip_mj.damping import duty_factor_band
-from tslip_mj.figures import (
+from tslip_mj.outputs.figures.figures import (
     RC,
     cumulative_work,
     make_figures,
@@ -21,6 +20,7 @@ from tslip_mj.figures import (
     stride_from_touchdown,
     vp_color,
 )
+from tslip_mj.outputs.report import report as rp
 
 SPEEDS = (4.0, 6.0, 8.0, 10.0)
 RADII = (-0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6)
@@ -313,7 +313,7 @@ def test_colour_logic():
 # --- end to end on a tiny real study -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
-    from tslip_mj.study import StudySpec, run_study
+    from tslip_mj import StudySpec, run_study
 
     root = tmp_path_factory.mktemp("study")
     run_study(StudySpec(speeds=(5.0, 8.0), r_vp=(-0.2, 0.2)), root, workers=2, progress=False)

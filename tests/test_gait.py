@@ -5,12 +5,12 @@ import math
 
 import numpy as np
 import pytest
+from tslip_mj.controllers import VirtualPoint
 
-from controllers import VirtualPoint
-from tslip_mj.gait import run_controller, solve_orbit
-from tslip_mj.params import TSLIPParams
-from tslip_mj.results import gait_record
-from tslip_mj.sim import Simulation
+from tslip_mj import run_controller, solve_orbit
+from tslip_mj.analysis.records import gait_record
+from tslip_mj.core.params import TSLIPParams
+from tslip_mj.core.sim import Simulation
 
 C5 = 849.0  # N s/m^2, damping tuned at 5 m/s (data/damping_default.csv)
 

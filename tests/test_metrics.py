@@ -4,11 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from tslip_mj.controllers import ApexState, VirtualPoint
 
-from controllers import ApexState, VirtualPoint
-from tslip_mj.metrics import step_metrics
-from tslip_mj.params import TSLIPParams
-from tslip_mj.sim import SERIES_FIELDS, StepResult, StepStatus
+from tslip_mj.analysis.metrics import step_metrics
+from tslip_mj.core.params import TSLIPParams
+from tslip_mj.core.series import SERIES_FIELDS
+from tslip_mj.core.sim import StepResult
+from tslip_mj.core.status import Status
 
 T, T_TD, T_TO = 0.3, 0.1, 0.25  # s: step (apex to apex), touch-down, take-off
 
@@ -28,7 +30,7 @@ def synthetic_step() -> StepResult:
     s["psi_dot"] = s["omega"] + 1.0  # hip joint rate 1 rad/s
     s["y"] = np.full_like(t, 1.0)
     s["foot_y"] = np.zeros_like(t)
-    step = StepResult(StepStatus.OK, "", ApexState(1.0, 5.0, -0.17, 0.0), ApexState(1.0, 5.0, -0.17, 0.0),
+    step = StepResult(Status.OK, "", ApexState(1.0, 5.0, -0.17, 0.0), ApexState(1.0, 5.0, -0.17, 0.0),
                       math.radians(68.0), VirtualPoint(-0.2))  # fmt: skip
     step.t_td, step.t_to, step.t_end, step.mean_theta = T_TD, T_TO, T, -0.17
     step.series = s

@@ -12,13 +12,13 @@ import warnings
 import mujoco
 import numpy as np
 import pytest
+from tslip_mj.controllers.pid import PIDGains, PIDState
+from tslip_mj.controllers.virtual_point import VirtualPoint
 
-from controllers.pid import PIDGains, PIDState
-from controllers.virtual_point import VirtualPoint
-from tslip_mj import callbacks, native
-from tslip_mj.gait import initial_guess, solve_orbit
-from tslip_mj.params import SimConfig, TSLIPParams
-from tslip_mj.sim import SERIES_FIELDS, Phase, Simulation
+from tslip_mj import initial_guess, solve_orbit
+from tslip_mj.core import callbacks, layout, native
+from tslip_mj.core.params import SimConfig, TSLIPParams
+from tslip_mj.core.sim import SERIES_FIELDS, Phase, Simulation
 
 THETA_DES = math.radians(-10.0)
 APEX, THETA_TD = initial_guess(5.0, THETA_DES)
@@ -120,16 +120,16 @@ def test_external_hip_torque_is_bit_identical_to_the_python_law():
 def test_external_hip_torque_setting_and_its_errors():
     sim = Simulation(TSLIPParams(c=849.0))
     law, ud = sim.law, sim.data.userdata
-    assert law.tau_external is None and ud[native.S_EXT_ON] == 0.0
+    assert law.tau_external is None and ud[layout.S_EXT_ON] == 0.0
     law.tau_external = 12.5
-    assert law.tau_external == 12.5 and (ud[native.S_EXT_ON], ud[native.S_TAU_EXT]) == (1.0, 12.5)
+    assert law.tau_external == 12.5 and (ud[layout.S_EXT_ON], ud[layout.S_TAU_EXT]) == (1.0, 12.5)
     sim.reset(APEX, THETA_TD)  # mj_resetData clears userdata; the law writes its settings again
-    assert (ud[native.S_MAGIC], ud[native.S_EXT_ON], ud[native.S_TAU_EXT]) == (native.MAGIC, 1.0, 12.5)
+    assert (ud[layout.S_MAGIC], ud[layout.S_EXT_ON], ud[layout.S_TAU_EXT]) == (layout.MAGIC, 1.0, 12.5)
     law.tau_external = None
-    assert law.tau_external is None and (ud[native.S_EXT_ON], ud[native.S_TAU_EXT]) == (0.0, 0.0)
+    assert law.tau_external is None and (ud[layout.S_EXT_ON], ud[layout.S_TAU_EXT]) == (0.0, 0.0)
     with pytest.raises(ValueError, match=r"^tau_external = nan N m must be a finite torque or None$"):
         law.tau_external = math.nan
-    assert law.tau_external is None and ud[native.S_EXT_ON] == 0.0
+    assert law.tau_external is None and ud[layout.S_EXT_ON] == 0.0
 
 
 def test_solve_orbit_is_bit_identical_to_the_python_law():
@@ -139,7 +139,7 @@ def test_solve_orbit_is_bit_identical_to_the_python_law():
     b = solve_orbit(params, 5.0, -0.2, THETA_DES, config=SimConfig(native=True))
     assert a.ok and b.ok
     assert b.apex == a.apex
-    assert (b.theta_td, b.theta_vp, b.residual, b.n_steps) == (a.theta_td, a.theta_vp, a.residual, a.n_steps)
+    assert (b.theta_td, b.theta_vp, b.residual, b.map_evaluations) == (a.theta_td, a.theta_vp, a.residual, a.map_evaluations)
     np.testing.assert_array_equal(b.floquet, a.floquet)
     assert b.metrics == a.metrics
 
@@ -221,7 +221,7 @@ def test_data_without_the_settings_is_left_untouched():
     assert callbacks.active_path() == "native"
     xml = """<mujoco><worldbody><body><joint name="j" type="slide" axis="1 0 0"/>
              <geom size="0.1" mass="1"/></body></worldbody><actuator><motor joint="j"/></actuator></mujoco>"""
-    for nuserdata in (0, native.USERDATA_SIZE):
+    for nuserdata in (0, layout.USERDATA_SIZE):
         spec = mujoco.MjSpec.from_string(xml)
         spec.nuserdata = nuserdata
         m = spec.compile()
@@ -254,21 +254,21 @@ def test_settings_follow_reset_and_state_restore():
     sim = Simulation(TSLIPParams(c=849.0))
     ud = sim.data.userdata
     mujoco.mj_resetData(sim.model, sim.data)
-    assert ud[native.S_MAGIC] == 0.0
+    assert ud[layout.S_MAGIC] == 0.0
     sim.reset(APEX, THETA_TD)  # writes the law again (through StanceLaw's setters)
-    assert ud[native.S_MAGIC] == native.MAGIC and ud[native.S_STANCE] == 0.0
+    assert ud[layout.S_MAGIC] == layout.MAGIC and ud[layout.S_STANCE] == 0.0
     sim.set_hip_law(VirtualPoint(0.3, 0.1), PIDGains(kp=1.0, kd=2.0, ki=3.0), 0.25, PIDState())
-    expect = {native.S_R_VP: 0.3, native.S_THETA_VP: 0.1, native.S_VP_BODY: 1.0, native.S_PID_ON: 1.0}
-    expect |= {native.S_KP: 1.0, native.S_KD: 2.0, native.S_KI: 3.0, native.S_THETA_DES: 0.25}
+    expect = {layout.S_R_VP: 0.3, layout.S_THETA_VP: 0.1, layout.S_VP_BODY: 1.0, layout.S_PID_ON: 1.0}
+    expect |= {layout.S_KP: 1.0, layout.S_KD: 2.0, layout.S_KI: 3.0, layout.S_THETA_DES: 0.25}
     for slot, value in expect.items():
         assert ud[slot] == value
     sig = mujoco.mjtState.mjSTATE_INTEGRATION
     row = np.empty(mujoco.mj_stateSize(sim.model, sig))
     mujoco.mj_getState(sim.model, sim.data, row, sig)
     sim.law.pid_integral = 7.0
-    assert ud[native.S_PID_INTEGRAL] == 7.0
+    assert ud[layout.S_PID_INTEGRAL] == 7.0
     mujoco.mj_setState(sim.model, sim.data, row, sig)
-    assert ud[native.S_PID_INTEGRAL] == 0.0
+    assert ud[layout.S_PID_INTEGRAL] == 0.0
 
 
 def test_batch_with_the_native_law_equals_serial_steps():
@@ -291,7 +291,7 @@ def test_batch_with_the_native_law_equals_serial_steps():
     n_stance = 0
     for i, row in enumerate(states):
         mujoco.mj_setState(sim.model, sim.data, row, sig)
-        n_stance += sim.data.userdata[native.S_STANCE] != 0.0
+        n_stance += sim.data.userdata[layout.S_STANCE] != 0.0
         mujoco.mj_step(sim.model, sim.data)
         mujoco.mj_getState(sim.model, sim.data, serial[i], sig)
     batch = Batch(sim.model, nsim=len(states), nthread=2)

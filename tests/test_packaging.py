@@ -4,9 +4,9 @@ import subprocess
 import sys
 
 CODE = """
-import tslip_mj, tslip_mj.model as m
-from tslip_mj.damping import default_damping, duty_factor_band
-from tslip_mj.params import TSLIPParams
+import tslip_mj, tslip_mj.core.model as m
+from tslip_mj.analysis.damping import default_damping, duty_factor_band
+from tslip_mj.core.params import TSLIPParams
 assert m.scene_path().is_file() and (m.models_dir() / "tslip.xml").is_file()
 tm = m.TSLIPModel(TSLIPParams())
 assert tm.model.nq == 5 and tm.model.nu == 1

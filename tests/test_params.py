@@ -3,9 +3,9 @@
 import dataclasses
 
 import pytest
+from tslip_mj.controllers import PaperControllerParams, PIDGains, VirtualPoint
 
-from controllers import PaperControllerParams, PIDGains, VirtualPoint
-from tslip_mj.params import SimConfig, TSLIPParams
+from tslip_mj.core.params import SimConfig, TSLIPParams
 
 
 def test_defaults_are_table_one():

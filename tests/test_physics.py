@@ -9,14 +9,14 @@ import mujoco
 import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
+from tslip_mj.controllers import ApexState, PIDGains, PIDState, VirtualPoint, virtual_point_position
 
-from controllers import ApexState, PIDGains, PIDState, VirtualPoint, virtual_point_position
-from tslip_mj.gait import solve_orbit
-from tslip_mj.metrics import grf_parts, mechanical_energy, powers
-from tslip_mj.model import TSLIPModel
-from tslip_mj.params import SimConfig, TSLIPParams
-from tslip_mj.reference import touchdown_time
-from tslip_mj.sim import Simulation, StepResult
+from tslip_mj import solve_orbit
+from tslip_mj.analysis.metrics import grf_parts, mechanical_energy, powers
+from tslip_mj.analysis.reference import touchdown_time
+from tslip_mj.core.model import TSLIPModel
+from tslip_mj.core.params import SimConfig, TSLIPParams
+from tslip_mj.core.sim import Simulation, StepResult
 
 THETA_DES = math.radians(-10.0)
 _P = TSLIPParams(c=1000.0)

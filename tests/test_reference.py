@@ -11,12 +11,12 @@ import math
 
 import numpy as np
 import pytest
+from tslip_mj.controllers import ApexState, PIDGains, VirtualPoint
 
-from controllers import ApexState, PIDGains, VirtualPoint
-from tslip_mj.metrics import step_metrics
-from tslip_mj.params import SimConfig, TSLIPParams
-from tslip_mj.reference import ReferenceStep, reference_metrics, reference_step, touchdown_time
-from tslip_mj.sim import Simulation, StepResult
+from tslip_mj.analysis.metrics import step_metrics
+from tslip_mj.analysis.reference import ReferenceStep, reference_metrics, reference_step, touchdown_time
+from tslip_mj.core.params import SimConfig, TSLIPParams
+from tslip_mj.core.sim import Simulation, StepResult
 
 POS_TOL = 1e-4  # m
 THETA_TOL = math.radians(0.01)  # rad

@@ -17,21 +17,21 @@ import pyarrow as pa
 import pytest
 import rerun as rr
 import rerun.chunk as rc
+from tslip_mj.controllers.state import ApexState
+from tslip_mj.controllers.virtual_point import VirtualPoint
 
-from controllers.state import ApexState
-from controllers.virtual_point import VirtualPoint
 from tslip_mj import cli
-from tslip_mj.params import TSLIPParams
-from tslip_mj.rerun_log import (
+from tslip_mj.core.params import TSLIPParams
+from tslip_mj.core.sim import SERIES_FIELDS, Simulation
+from tslip_mj.outputs.rerun.logger import (
     APP_ID,
     RerunLogger,
     SinkOptions,
-    StepRecord,
     check_writable,
     decimated_rows,
     save_blueprint,
 )
-from tslip_mj.sim import SERIES_FIELDS, Simulation
+from tslip_mj.study.storage import SavedStep
 
 RUN = ["run", "--speed", "5", "--r-vp", "0.25"]
 STEPS, DECIMATION = 2, 4
@@ -287,14 +287,14 @@ def test_bad_paths_give_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFi
         (tmp_path, f"--rrd {tmp_path}: is a folder, not a file"),
         (a_file / "sub" / "x.rrd", f"--rrd {a_file / 'sub' / 'x.rrd'}: {a_file} is a file, not a folder"),
     ]
-    import tslip_mj.gait
+    import tslip_mj.cli.run
 
     def no_simulation(*args, **kwargs):
         raise AssertionError("the path must be checked before simulating")
 
     for path, message in cases:
         with pytest.MonkeyPatch.context() as mp:
-            mp.setattr(tslip_mj.gait, "solve_orbit", no_simulation)
+            mp.setattr(tslip_mj.cli.run, "solve_orbit", no_simulation)
             assert cli.main([*RUN, "--rrd", str(path)]) == 2
         assert capsys.readouterr().err == f"tslip run: error: {message}\n"
     assert cli.main(["view", str(tmp_path / "missing"), "--rrd", str(tmp_path / "v.rrd")]) == 2
@@ -329,7 +329,7 @@ def test_no_display_falls_back_to_a_file(runs: tuple[Path, Path], tmp_path: Path
     msg = io.StringIO()
     fallback = tmp_path / "fallback.rrd"
     with RerunLogger(SinkOptions(spawn=True), fallback_rrd=fallback, stream=msg) as logger:
-        step = StepRecord.from_npz(runs[0] / "logged" / "steady_step.npz")
+        step = SavedStep.from_npz(runs[0] / "logged" / "steady_step.npz")
         logger.log_step(step, TSLIPParams())
     assert "no display" in msg.getvalue() and str(fallback) in msg.getvalue()
     assert "/world/trunk" in entities(read(fallback))
@@ -344,7 +344,7 @@ def _free_port() -> int:
 def test_serve_returns(runs: tuple[Path, Path]) -> None:
     sinks = SinkOptions(serve=True, serve_seconds=0.0, grpc_port=_free_port(), web_port=_free_port())
     with RerunLogger(sinks, stream=io.StringIO()) as logger:
-        logger.log_step(StepRecord.from_npz(runs[0] / "logged" / "steady_step.npz"), TSLIPParams())
+        logger.log_step(SavedStep.from_npz(runs[0] / "logged" / "steady_step.npz"), TSLIPParams())
         assert logger.urls["web"].startswith(f"http://localhost:{sinks.web_port}/?url=rerun%2Bhttp%3A%2F%2Flocalhost")
 
 
@@ -354,7 +354,7 @@ def test_blueprint_file(tmp_path: Path) -> None:
 
 
 def test_controller_history_and_a_failed_gait(tmp_path: Path) -> None:
-    from tslip_mj.gait import Gait
+    from tslip_mj import Gait
 
     history = [
         {"step": k + 1, "phase": ph, "y": 1.0 + 0.01 * k, "x_dot": 5.0, "theta_td_deg": 66.0, "theta_vp_deg": 1.0}
@@ -374,8 +374,9 @@ def test_controller_history_and_a_failed_gait(tmp_path: Path) -> None:
 
 def test_controller_transient_is_logged_live_without_changing_it(tmp_path: Path) -> None:
     """`tslip run --method controller --rrd` logs every step of the settling controller under transient/."""
-    from controllers import PaperControllerParams
-    from tslip_mj.gait import initial_guess, run_controller
+    from tslip_mj.controllers import PaperControllerParams
+
+    from tslip_mj import initial_guess, run_controller
 
     params = TSLIPParams(c=849.0)
     ctrl = PaperControllerParams(speed=5.0, r_vp=-0.2, max_steps_pid=6)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from tslip_mj.params import TSLIPParams
-from tslip_mj.study import StudySpec, read_table, run_study
+from tslip_mj import StudySpec, read_table, run_study
+from tslip_mj.core.params import TSLIPParams
 
 SPEC = StudySpec(speeds=(5.0,), r_vp=(-0.2, 0.0, 0.2))
 CLI = [sys.executable, "-m", "tslip_mj.cli", "study", "--speeds", "5", "--r-vp=-0.2,0,0.2", "--no-figures"]
@@ -94,7 +94,7 @@ def test_bad_grid_input(args, message, tmp_path):
 
 
 def test_toml_grid(tmp_path):
-    from tslip_mj.study import spec_from_toml
+    from tslip_mj.study.spec import spec_from_toml
 
     f = tmp_path / "g.toml"
     f.write_text('[grid]\nspeeds = [4.0, 6.0]\nr_vp = [0.0]\ndamping = "linear"\n[params]\nm = 70.0\n')

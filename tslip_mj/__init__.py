@@ -1,10 +1,107 @@
-"""tslip-mj: a MuJoCo testbed for trunk pitch in running (TSLIP model with a virtual-point hip controller)."""
+"""tslip-mj: a MuJoCo testbed for trunk pitch in running (TSLIP model with a virtual-point hip controller).
+
+The public API is importable from the package top; each name is loaded on first use, so `import tslip_mj`
+imports neither MuJoCo nor Gymnasium. The Gymnasium environments register with `import tslip_mj.envs`.
+
+    import tslip_mj as ts
+    gait = ts.solve_orbit(ts.TSLIPParams(c=849.0), speed=5.0, r_vp=-0.2)
+"""
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING
+
 __version__ = "0.1.0"
 
-from . import envs as envs  # noqa: E402  (registers the Gymnasium ids; imports gymnasium, not MuJoCo)
-from .params import SimConfig, TSLIPParams  # noqa: E402  (no MuJoCo import here)
+# public name -> module that defines it
+_API = {
+    "TSLIPParams": "tslip_mj.core.params",
+    "SimConfig": "tslip_mj.core.params",
+    "Status": "tslip_mj.core.status",
+    "Simulation": "tslip_mj.core.sim",
+    "StepResult": "tslip_mj.core.sim",
+    "Phase": "tslip_mj.core.sim",
+    "TSLIPModel": "tslip_mj.core.model",
+    "ApexState": "tslip_mj.controllers.state",
+    "VirtualPoint": "tslip_mj.controllers.virtual_point",
+    "PIDGains": "tslip_mj.controllers.pid",
+    "RaibertGains": "tslip_mj.controllers.raibert",
+    "PaperControllerParams": "tslip_mj.controllers.supervisor",
+    "Gait": "tslip_mj.analysis.gait",
+    "initial_guess": "tslip_mj.analysis.gait",
+    "ReturnMap": "tslip_mj.analysis.orbit",
+    "solve_orbit": "tslip_mj.analysis.orbit",
+    "run_controller": "tslip_mj.analysis.controller_run",
+    "step_metrics": "tslip_mj.analysis.metrics",
+    "reference_step": "tslip_mj.analysis.reference",
+    "default_damping": "tslip_mj.analysis.damping",
+    "tune_damping": "tslip_mj.analysis.damping",
+    "gait_record": "tslip_mj.analysis.records",
+    "StudySpec": "tslip_mj.study.spec",
+    "run_study": "tslip_mj.study.runner",
+    "read_table": "tslip_mj.study.storage",
+}
 
-__all__ = ["SimConfig", "TSLIPParams", "__version__"]
+__all__ = [
+    "ApexState",
+    "Gait",
+    "PIDGains",
+    "PaperControllerParams",
+    "Phase",
+    "RaibertGains",
+    "ReturnMap",
+    "SimConfig",
+    "Simulation",
+    "Status",
+    "StepResult",
+    "StudySpec",
+    "TSLIPModel",
+    "TSLIPParams",
+    "VirtualPoint",
+    "__version__",
+    "default_damping",
+    "gait_record",
+    "initial_guess",
+    "read_table",
+    "reference_step",
+    "run_controller",
+    "run_study",
+    "solve_orbit",
+    "step_metrics",
+    "tune_damping",
+]
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
+    from .analysis.controller_run import run_controller
+    from .analysis.damping import default_damping, tune_damping
+    from .analysis.gait import Gait, initial_guess
+    from .analysis.metrics import step_metrics
+    from .analysis.orbit import ReturnMap, solve_orbit
+    from .analysis.records import gait_record
+    from .analysis.reference import reference_step
+    from .controllers.pid import PIDGains
+    from .controllers.raibert import RaibertGains
+    from .controllers.state import ApexState
+    from .controllers.supervisor import PaperControllerParams
+    from .controllers.virtual_point import VirtualPoint
+    from .core.model import TSLIPModel
+    from .core.params import SimConfig, TSLIPParams
+    from .core.sim import Phase, Simulation, StepResult
+    from .core.status import Status
+    from .study.runner import run_study
+    from .study.spec import StudySpec
+    from .study.storage import read_table
+
+
+def __getattr__(name: str):
+    module = _API.get(name)
+    if module is None:
+        raise AttributeError(f"module 'tslip_mj' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

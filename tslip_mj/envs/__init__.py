@@ -8,21 +8,16 @@ Two levels of control, both registered under the namespace ``tslip_mj``:
 | ``tslip_mj/TSLIPStep-v0`` | apex-to-apex step | TD angle, VP radius and angle, PID weight | `step.TSLIPStepEnv` |
 
 Registration happens when this package is imported (it imports Gymnasium only, not MuJoCo), so either
-``import tslip_mj.envs`` or ``gymnasium.make("tslip_mj.envs:tslip_mj/TSLIPStep-v0")`` makes the ids known.
+``import tslip_mj.envs`` or ``gymnasium.make("tslip_mj.envs:tslip_mj/TSLIPStep-v0")`` makes the ids known
+(``import tslip_mj`` alone does not import Gymnasium). Rendering headless needs ``MUJOCO_GL=egl`` (or
+``osmesa``) set before MuJoCo is first imported; the package never sets it for the process.
 Gymnasium 1.x does not read the ``gymnasium.envs`` entry-point group any more; `register_envs` is kept as that
 entry point for tools that still do.
 """
 
 from __future__ import annotations
 
-import os
-
 from gymnasium.envs.registration import register, registry
-
-# Headless default: the OpenGL backend is chosen when MuJoCo is first imported, so this only helps if it runs
-# before `import mujoco`. An explicit MUJOCO_GL (egl, osmesa, glfw) always wins.
-if "MUJOCO_GL" not in os.environ and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-    os.environ["MUJOCO_GL"] = "egl"
 
 NAMESPACE = "tslip_mj"
 HIP_ENV_ID = f"{NAMESPACE}/TSLIPHip-v0"

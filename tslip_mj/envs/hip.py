@@ -7,13 +7,12 @@ import math
 import numpy as np
 from gymnasium import spaces
 
-from controllers.raibert import RaibertGains, RaibertState
-from controllers.validation import check_range
-
-from .. import callbacks
-from ..params import SimConfig
-from ..sim import Phase
-from .common import (
+from ..controllers.raibert import RaibertGains, RaibertState
+from ..controllers.validation import check_range
+from ..core import callbacks
+from ..core.params import SimConfig
+from ..core.sim import Phase
+from .base import (
     TSLIPEnvBase,
     check_bool,
     check_int,

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.pid import PIDGains, pid_torque
-from controllers.state import ApexState
-from controllers.supervisor import ControlPhase, PaperController, PaperControllerParams
-from controllers.virtual_point import VirtualPoint, virtual_point_torque
-
-from ..gait import vp_angle_from_step
-from ..sim import Phase
+from ..analysis.controller_run import vp_angle_from_step
+from ..controllers.pid import PIDGains, pid_torque
+from ..controllers.state import ApexState
+from ..controllers.supervisor import ControlPhase, PaperController, PaperControllerParams
+from ..controllers.virtual_point import VirtualPoint, virtual_point_torque
+from ..core.sim import Phase
 from .hip import TSLIPHipEnv
 from .step import TSLIPStepEnv
 

@@ -7,14 +7,13 @@ import math
 import numpy as np
 from gymnasium import spaces
 
-from controllers.pid import PIDGains, PIDState
-from controllers.validation import check_range
-from controllers.virtual_point import R_VP_LIMIT, VirtualPoint
-
-from ..metrics import step_metrics
-from ..params import SimConfig
-from ..sim import StepResult
-from .common import TSLIPEnvBase, check_bool, check_pair, make_simulation, start_apex
+from ..analysis.metrics import step_metrics
+from ..controllers.pid import PIDGains, PIDState
+from ..controllers.validation import check_range
+from ..controllers.virtual_point import R_VP_LIMIT, VirtualPoint
+from ..core.params import SimConfig
+from ..core.sim import StepResult
+from .base import TSLIPEnvBase, check_bool, check_pair, make_simulation, start_apex
 
 SPEED_SCALE = 0.5  # m/s, width of the apex-speed tracking kernel
 LEAN_SCALE = math.radians(5.0)  # rad, width of the mean-pitch tracking kernel

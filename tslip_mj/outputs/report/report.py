@@ -11,7 +11,6 @@ FAIL (none) or N/A (no data). Tolerances for "the same number" are stated with e
 
 from __future__ import annotations
 
-import argparse
 import html
 import math
 import re
@@ -21,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .damping import DutyFactorBand, duty_factor_band
-from .figures import FIGURES_DIR, Condition, StudyData, stance_energy, stance_mask
+from ...analysis.damping import DutyFactorBand, duty_factor_band
+from ...study.storage import SavedCondition, StudyData
+from ..figures.figures import FIGURES_DIR, stance_energy, stance_mask
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
@@ -70,7 +70,7 @@ def verdict(passed: int, total: int) -> str:
 
 
 # --- rows --------------------------------------------------------------------------------------------------------
-def series_columns(cond: Condition) -> dict[str, float]:
+def series_columns(cond: SavedCondition) -> dict[str, float]:
     """The series-derived columns of one condition with a gait (see SERIES_COLUMNS)."""
     s = cond.series
     st = stance_mask(s)
@@ -855,17 +855,3 @@ def make_report(root: Path) -> Path:
     tmp.write_text(markdown_to_html(md, f"Claims report: {study.root.name}"))
     tmp.replace(html_path)
     return path
-
-
-# --- command line ----------------------------------------------------------------------------------------------
-def add_report_parser(sub) -> None:
-    p = sub.add_parser("report", help="check the paper's claims against a study's saved data (report.md/.html)")
-    p.add_argument("dir", help="study folder (made by `tslip study`)")
-    p.set_defaults(func=_report_main)
-
-
-def _report_main(args: argparse.Namespace) -> int:
-    path = make_report(Path(args.dir))
-    print(path)
-    print(path.with_name(REPORT_HTML))
-    return 0

@@ -1,7 +1,9 @@
 """Exact reference of one apex-to-apex step of the TSLIP template: the spec's hybrid equations, solved tightly.
 
-This module does not use MuJoCo. It solves the equations of model-spec.md directly, so the MuJoCo model
-(`tslip_mj.sim`) can be held against it:
+This module is the independent check of the MuJoCo model, and is kept independent on purpose: it does not use
+MuJoCo, nor the simulation's stance law (`tslip_mj.core.law`: its damper, saturation and state handling are
+written again here from docs/conventions.md), nor its event location. It solves the equations directly, so the
+MuJoCo model (`tslip_mj.core.sim`) can be held against it:
 
 - Descending flight is analytic (ballistic CoM, constant pitch rate). The touch-down time is the first root of
   the foot height (foot at l0 and angle theta_L from the ground), located by bracketing and Brent's method.
@@ -13,14 +15,15 @@ This module does not use MuJoCo. It solves the equations of model-spec.md direct
   pitch integral are extra ODE states, so they are exact to the integrator tolerance, not quadratures of samples.
 - Ascending flight and the apex are analytic.
 
-The hip torque is the one the MuJoCo path uses: `controllers.virtual_point_torque` plus, optionally,
-`controllers.pid_torque` with a constant integral, the sum saturated at +-tau_max exactly as `tslip_mj.law`
-does. A comparison with the MuJoCo model therefore tests the model, not the controller.
+The controllers are shared on purpose: the hip torque is `controllers.virtual_point_torque` plus, optionally,
+`controllers.pid_torque` with a constant integral, the sum saturated at +-tau_max as the simulation's law does.
+A comparison with the MuJoCo model therefore tests the model, not the controller.
 
 `reference_step` returns a `ReferenceStep`; `ReferenceStep.sample(t)` gives, at any times of the step, the
-same series fields as `StepResult.series` (so `tslip_mj.metrics.grf_parts`, `powers`, `mechanical_energy` and
-`estimate_vp` accept it) plus the exact GRF and the powers; `reference_metrics` gives the keys of
-`tslip_mj.metrics.step_metrics` (without the VP estimate), from the exact events, work states and extrema.
+same series fields as `StepResult.series` (so `tslip_mj.analysis.metrics.grf_parts`, `powers`,
+`mechanical_energy` and `estimate_vp` accept it) plus the exact GRF and the powers; `reference_metrics` gives
+the keys of `tslip_mj.analysis.metrics.step_metrics` (without the VP estimate), from the exact events, work
+states and extrema.
 """
 
 from __future__ import annotations
@@ -32,17 +35,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
-from controllers.pid import PIDGains, pid_torque
-from controllers.state import ApexState, StanceState
-from controllers.virtual_point import VirtualPoint, virtual_point_torque
-
-from .params import SimConfig, TSLIPParams
-from .series import SERIES_FIELDS
-
-STATUS_OK = "ok"
-STATUS_FELL = "fell"
-STATUS_NO_APEX = "no_apex"
-STATUS_TIMEOUT = "timeout"
+from ..controllers.pid import PIDGains, pid_torque
+from ..controllers.state import ApexState, StanceState
+from ..controllers.virtual_point import VirtualPoint, virtual_point_torque
+from ..core.params import SimConfig, TSLIPParams
+from ..core.series import SERIES_FIELDS
+from ..core.status import Status
 
 # Extra ODE states after the 6 mechanical ones (all integrals over stance).
 _W_NAMES = (
@@ -95,7 +93,7 @@ class _Stance:
 class ReferenceStep:
     """One exact apex-to-apex step. Times are from the start apex (s); angles in rad."""
 
-    status: str
+    status: Status
     reason: str
     params: TSLIPParams
     start: ApexState
@@ -123,7 +121,7 @@ class ReferenceStep:
 
     @property
     def ok(self) -> bool:
-        return self.status == STATUS_OK
+        return self.status == Status.OK
 
     @property
     def contact_time(self) -> float:
@@ -327,10 +325,10 @@ def reference_step(
         A `ReferenceStep`; its status is "ok", or "fell" / "no_apex" / "timeout" with a reason.
     """
     p = params
-    res = ReferenceStep(STATUS_OK, "", p, apex, theta_td, vp, pid, theta_des, pid_integral, tau_max)
+    res = ReferenceStep(Status.OK, "", p, apex, theta_td, vp, pid, theta_des, pid_integral, tau_max)
     t_td = touchdown_time(p, apex, theta_td, max_step_time)
     if not math.isfinite(t_td):
-        res.status = STATUS_FELL
+        res.status = Status.FELL
         res.reason = "foot below ground at apex or no touch-down within max_step_time"
         return res
     g = p.g
@@ -412,11 +410,11 @@ def reference_step(
         (float(sol.t_events[i][0]), name) for i, name in enumerate(("length", "force", "fell")) if sol.t_events[i].size
     ]
     if not hit:
-        res.status, res.reason = STATUS_TIMEOUT, f"no take-off within {max_step_time} s"
+        res.status, res.reason = Status.TIMEOUT, f"no take-off within {max_step_time} s"
         return res
     t_ev, name = min(hit)
     if name == "fell":
-        res.status, res.reason = STATUS_FELL, "hip dropped to 0.3*l0"
+        res.status, res.reason = Status.FELL, "hip dropped to 0.3*l0"
         return res
     z_to = sol.y[:, -1]
     res.t_to = t_td + t_ev
@@ -428,7 +426,7 @@ def reference_step(
     res.spring_energy_lost = 0.5 * p.k * (p.l0 - l_to) ** 2 if name == "force" else 0.0
     x, y, th, vx, vy, om = res.to_state
     if vy <= 0.0:
-        res.status, res.reason = STATUS_NO_APEX, "no apex after take-off (vertical speed <= 0)"
+        res.status, res.reason = Status.NO_APEX, "no apex after take-off (vertical speed <= 0)"
         return res
     t_up = vy / g
     res.t_end = res.t_to + t_up

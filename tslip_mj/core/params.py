@@ -10,12 +10,12 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-from controllers.validation import check_choice, check_range
+from ..controllers.validation import check_choice, check_range
 
 DampingLaw = Literal["bilinear", "linear"]
 DAMPING_LAWS: tuple[str, ...] = ("bilinear", "linear")
 
-GRAVITY = 9.81  # m/s^2, model-spec.md
+GRAVITY = 9.81  # m/s^2, docs/conventions.md
 
 
 @dataclasses.dataclass(frozen=True)

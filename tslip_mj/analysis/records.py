@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from .. import fileio
+from ..core.sim import StepResult
 from .gait import Gait
 from .metrics import EXTRA_KEYS, METRIC_KEYS
 
@@ -59,18 +60,18 @@ def gait_record(gait: Gait) -> dict:
             "k_xdot": gait.controller.steady_raibert.k_xdot,
             "k_y": gait.controller.steady_raibert.k_y,
         },
-        "n_steps": gait.n_steps,
+        "map_evaluations": gait.map_evaluations,
+        "controller_steps": gait.controller_steps,
         "residual": _num(gait.residual),
         "metrics": {k: _num(gait.metrics[k]) if k in gait.metrics else None for k in METRIC_KEYS + EXTRA_KEYS},
     }
     return rec
 
 
-def save_series(path: Path, gait: Gait) -> Path:
-    """The steady step's time series (and events) as a compressed .npz."""
-    if gait.step is None or gait.step.series is None:
-        raise ValueError("no recorded steady step to save")
-    step = gait.step
+def series_arrays(step: StepResult) -> dict[str, np.ndarray]:
+    """The arrays `save_series` writes: the step's series (SERIES_FIELDS) and its scalars (events, VP)."""
+    if step.series is None:
+        raise ValueError("the step was not recorded (run_step(record=True))")
     extra = {
         "t_td": step.t_td,
         "t_to": step.t_to,
@@ -80,15 +81,11 @@ def save_series(path: Path, gait: Gait) -> Path:
         "theta_vp": step.vp.theta_vp,
         "mean_theta": step.mean_theta,
     }
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, **step.series, **{k: np.float64(v) for k, v in extra.items()})
-    tmp.replace(path)
-    return path
+    return {**step.series, **{k: np.float64(v) for k, v in extra.items()}}
 
 
-def write_json(path: Path, obj: dict) -> None:
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2) + "\n")
-    tmp.replace(path)
+def save_series(path: Path, gait: Gait) -> Path:
+    """The steady step's time series (and events) as a compressed .npz, written atomically."""
+    if gait.step is None or gait.step.series is None:
+        raise ValueError("no recorded steady step to save")
+    return fileio.save_npz(Path(path), series_arrays(gait.step))

@@ -7,7 +7,6 @@ periodic orbit; `tslip tune` writes the table `data/damping_default.csv` that `d
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 from dataclasses import dataclass
@@ -16,12 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import DAMPING_LAWS, SimConfig, TSLIPParams, check_choice
+from .. import fileio
+from ..controllers.validation import check_choice
+from ..core.params import DAMPING_LAWS, SimConfig, TSLIPParams
+from .orbit import solve_orbit
 
 DEFAULTS_FILE = "damping_default.csv"
 
 
-def _data_path(name: str) -> Path:
+def data_path(name: str) -> Path:
     return Path(str(resources.files("tslip_mj.data") / name))
 
 
@@ -47,7 +49,7 @@ class DutyFactorBand:
 
 
 def duty_factor_band() -> DutyFactorBand:
-    rows = _read_csv(_data_path("duty_factor_human.csv"))
+    rows = _read_csv(data_path("duty_factor_human.csv"))
     col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
     return DutyFactorBand(col("speed_m_s"), col("df_low"), col("df_mid"), col("df_high"))
 
@@ -55,7 +57,7 @@ def duty_factor_band() -> DutyFactorBand:
 def default_damping(speed: float, damping: str = "bilinear") -> float:
     """The shipped damping coefficient for a speed (linear interpolation in the tuned table)."""
     check_choice("damping", damping, DAMPING_LAWS)
-    rows = _read_csv(_data_path(DEFAULTS_FILE))
+    rows = _read_csv(data_path(DEFAULTS_FILE))
     v = np.array([float(r["speed_m_s"]) for r in rows])
     c = np.array([float(r[f"c_{damping}"]) if r[f"c_{damping}"] else math.nan for r in rows])
     ok = np.isfinite(c)
@@ -66,6 +68,13 @@ def default_damping(speed: float, damping: str = "bilinear") -> float:
             f"[{v[0]:g}, {v[-1]:g}] m/s; pass c explicitly (--c)"
         )
     return float(np.interp(speed, v, c))
+
+
+def start_damping(speed: float, damping: str = "bilinear") -> float:
+    """A first guess of c for the tuning, from the tuned bilinear orbits: about 1000 N s/m^2 at 4 m/s and 410 at
+    10 m/s; a linear damper needs about c times the compression (factor 0.07)."""
+    c = float(np.interp(speed, [4.0, 10.0], [1000.0, 410.0]))
+    return c * 0.07 if damping == "linear" else c
 
 
 def tune_damping(
@@ -84,15 +93,11 @@ def tune_damping(
     Secant iteration on c; each evaluation is a periodic-orbit solve warm-started from the last one.
     Returns (c, gait) or raises RuntimeError with the reason if no c is found.
     """
-    from .gait import solve_orbit
 
     target = duty_factor_band().target(speed) if df_target is None else df_target
     base = (base or TSLIPParams()).replace(damping=damping)
     if c_guess is None:
-        # from the bilinear orbits: c ~ 1000 at 4 m/s, ~410 at 10 m/s; a linear damper needs ~c*dl
-        c_guess = float(np.interp(speed, [4.0, 10.0], [1000.0, 410.0]))
-        if damping == "linear":
-            c_guess *= 0.07
+        c_guess = start_damping(speed, damping)
     guess = None
     pts: list[tuple[float, float]] = []
     c = c_guess
@@ -142,25 +147,12 @@ def write_default_table(path: Path, speeds: list[float], dampings: tuple[str, ..
         "# (mid line of duty_factor_human.csv). c_bilinear in N*s/m^2 (Eq. 5), c_linear in N*s/m.\n"
     )
     fields = ["speed_m_s", "df_target"] + [f"{k}_{law}" for law in dampings for k in ("c", "theta_td_deg")]
-    tmp = Path(str(path) + ".tmp")
-    with open(tmp, "w", newline="") as f:
-        f.write(header)
-        w = csv.DictWriter(f, fieldnames=fields)
-        w.writeheader()
-        w.writerows(rows)
-    tmp.replace(path)
 
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as f:
+            f.write(header)
+            w = csv.DictWriter(f, fieldnames=fields)
+            w.writeheader()
+            w.writerows(rows)
 
-def add_tune_parser(sub) -> None:
-    p = sub.add_parser("tune", help="tune the damping per speed to the human duty factor; write the default table")
-    p.add_argument("--speeds", default="3,4,5,6,7,8,9,10", help="comma-separated speeds, m/s")
-    p.add_argument("--out", default=str(_data_path(DEFAULTS_FILE)))
-    p.set_defaults(func=_tune_main)
-
-
-def _tune_main(args: argparse.Namespace) -> int:
-    speeds = [float(s) for s in args.speeds.split(",") if s.strip()]
-    if not speeds or any(not 0 < v <= 20 for v in speeds):
-        raise ValueError(f"--speeds = {args.speeds!r}: give one or more speeds in (0, 20] m/s")
-    write_default_table(Path(args.out), speeds)
-    return 0
+    fileio.write_atomic(Path(path), write)

@@ -1,12 +1,12 @@
 """The per-physics-step laws: leg damper and hip torque, evaluated at every integrator stage.
 
-`StanceLaw` is the readable Python reference of what runs inside `mj_step`: it reads the state from
-qpos/qvel, builds the controllers' `StanceState`, and returns (or writes) the hip torque and the damper force.
-`tslip_mj.callbacks` routes MuJoCo's process-global callbacks to the law of each MjData.
+`damper_force` and `stance_forces` are plain functions of floats and hold the whole law: the Python
+`StanceLaw` below calls them with its settings, and the native callbacks (`tslip_mj.core.native`) compile the
+same functions and call them with the settings kept in `mjData.userdata`. So the law exists once, and the two
+paths give the same bits (tests/test_native.py).
 
-`tslip_mj.native` is the same law compiled to native callbacks. A law bound to its data (`bind_native`)
-writes every setting into that data's `userdata` whenever it changes, so the native callbacks see exactly
-the numbers this class uses; the Python methods below stay the reference (and the fallback).
+`StanceLaw` is the Python side of one simulation's law: its settings (properties written through to userdata
+when bound to a native data), the controllers' view of the state, and the two callbacks MuJoCo runs.
 """
 
 from __future__ import annotations
@@ -17,12 +17,63 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from controllers.pid import PIDGains, pid_torque
-from controllers.state import StanceState
-from controllers.virtual_point import VirtualPoint, virtual_point_torque
-
-from . import native
+from ..controllers.pid import PIDGains, pid_hip_torque, saturate, vp_pid_split
+from ..controllers.state import StanceState
+from ..controllers.virtual_point import VirtualPoint, vp_torque
+from . import layout
 from .model import TSLIPModel
+
+
+def damper_force(l: float, ldot: float, c: float, l0: float, bilinear: bool) -> float:
+    """Axial damper force (N, positive pushes): -c*ldot*(l0 - l) (bilinear, Eq. 5) or -c*ldot (linear)."""
+    if bilinear:
+        return -c * ldot * (l0 - l)
+    return -c * ldot
+
+
+def stance_forces(
+    k: float,
+    c: float,
+    l0: float,
+    r_hc: float,
+    bilinear: bool,
+    tau_max: float,
+    x: float,
+    y: float,
+    theta: float,
+    omega: float,
+    l: float,
+    ldot: float,
+    psi: float,
+    r_vp: float,
+    theta_vp: float,
+    pid_on: bool,
+    kp: float,
+    kd: float,
+    ki: float,
+    pid_integral: float,
+    theta_des: float,
+    ext_on: bool,
+    tau_ext: float,
+) -> tuple[float, float, float, float]:
+    """(f_spring, f_damper, tau_vp, tau_pid) of the stance law at one state (N, N m).
+
+    Morphology (k, c, l0, r_hc, bilinear) and the torque limit; the trunk CoM (x, y), pitch and its rate; the
+    leg length, its rate and absolute angle psi; the VP, the PID (gains, integral, desired pitch) and an external
+    hip torque that replaces VP + PID when `ext_on`. The hip torque is tau_vp + tau_pid (see `StanceForces`).
+    """
+    hip_x, hip_y = x + r_hc * math.sin(theta), y - r_hc * math.cos(theta)
+    foot_x, foot_y = hip_x + l * math.sin(psi), hip_y - l * math.cos(psi)
+    f_spring = k * (l0 - l)
+    f_damper = damper_force(l, ldot, c, l0, bilinear)
+    if ext_on:  # the external torque replaces VP + PID: the state does not enter it
+        return f_spring, f_damper, 0.0, saturate(tau_ext, tau_max)
+    tau_vp = vp_torque(x, y, theta, hip_x, hip_y, foot_x, foot_y, l, f_spring + f_damper, r_vp, theta_vp, tau_max)
+    tau_pid = 0.0
+    if pid_on:
+        tau_pid = pid_hip_torque(theta, omega, pid_integral, kp, kd, ki, theta_des, 0.0)
+        tau_vp, tau_pid = vp_pid_split(tau_vp, tau_pid, tau_max)
+    return f_spring, f_damper, tau_vp, tau_pid
 
 
 @dataclass(frozen=True)
@@ -102,7 +153,7 @@ class StanceLaw:
     def pid_integral(self, value: float) -> None:
         self._pid_integral = float(value)
         if self._userdata is not None:
-            self._userdata[native.S_PID_INTEGRAL] = self._pid_integral
+            self._userdata[layout.S_PID_INTEGRAL] = self._pid_integral
 
     @property
     def theta_des(self) -> float:
@@ -126,8 +177,8 @@ class StanceLaw:
                 raise ValueError(f"tau_external = {value!r} N m must be a finite torque or None")
         self._tau_external = value
         if self._userdata is not None:  # two slots, not _sync: an env sets this at every control step
-            self._userdata[native.S_EXT_ON] = 0.0 if value is None else 1.0
-            self._userdata[native.S_TAU_EXT] = 0.0 if value is None else value
+            self._userdata[layout.S_EXT_ON] = 0.0 if value is None else 1.0
+            self._userdata[layout.S_TAU_EXT] = 0.0 if value is None else value
 
     @property
     def native(self) -> bool:
@@ -136,17 +187,17 @@ class StanceLaw:
 
     def bind_native(self, data: mujoco.MjData) -> None:
         """Keep `data.userdata` equal to this law's settings from now on (the model must reserve the slots)."""
-        if data.userdata.size < native.USERDATA_SIZE:
-            raise native.NativeUnavailable(
-                f"the model reserves {data.userdata.size} userdata slots, the native law needs {native.USERDATA_SIZE}"
+        if data.userdata.size < layout.USERDATA_SIZE:
+            raise layout.NativeUnavailable(
+                f"the model reserves {data.userdata.size} userdata slots, the native law needs {layout.USERDATA_SIZE}"
             )
-        self._userdata = data.userdata[: native.N_SETTINGS]
+        self._userdata = data.userdata[: layout.N_SETTINGS]
         self._sync()
 
     def _sync(self) -> None:
         """Write all settings (and the tag) into userdata: also restores them after an mj_resetData."""
         if self._userdata is not None:
-            self._userdata[:] = native.settings_block(
+            self._userdata[:] = layout.settings_block(
                 self.tmodel,
                 self._stance,
                 self._vp,
@@ -157,37 +208,52 @@ class StanceLaw:
             )
 
     def damper_force(self, l: float, ldot: float) -> float:
-        """Axial damper force (N, positive pushes): -c*ldot*(l0 - l) (bilinear, Eq. 5) or -c*ldot (linear)."""
-        if self._bilinear:
-            return -self._c * ldot * (self._l0 - l)
-        return -self._c * ldot
+        """Axial damper force (N, positive pushes) of this leg at length l and rate ldot."""
+        return damper_force(l, ldot, self._c, self._l0, self._bilinear)
 
     def stance_state(self, data: mujoco.MjData) -> tuple[StanceState, float]:
         """The controllers' view of the state, and the leg rate ldot."""
         tm = self.tmodel
-        x, y, th, _, _, om = tm.trunk_state(data)
-        hx, hy = tm.hip_position(x, y, th)
-        l, ldot, psi, _ = tm.leg_state(data)
-        fx, fy = hx + l * math.sin(psi), hy - l * math.cos(psi)
-        f_axial = self._k * (self._l0 - l) + self.damper_force(l, ldot)
-        return StanceState(x, y, th, om, hx, hy, fx, fy, l, f_axial), ldot
+        trunk, leg = tm.trunk_state(data), tm.leg_state(data)
+        hx, hy = tm.hip_position(trunk.x, trunk.y, trunk.theta)
+        fx, fy = hx + leg.l * math.sin(leg.psi), hy - leg.l * math.cos(leg.psi)
+        f_axial = self._k * (self._l0 - leg.l) + self.damper_force(leg.l, leg.ldot)
+        return StanceState(trunk.x, trunk.y, trunk.theta, trunk.omega, hx, hy, fx, fy, leg.l, f_axial), leg.ldot
 
     def forces(self, data: mujoco.MjData) -> StanceForces:
+        """The spring, damper and hip parts the law applies at the state in `data` (zero in flight)."""
         if not self._stance:
             return StanceForces(0.0, 0.0, 0.0, 0.0)
-        s, ldot = self.stance_state(data)
-        f_sp = self._k * (self._l0 - s.l)
-        f_dp = self.damper_force(s.l, ldot)
-        if self._tau_external is not None:  # the external torque replaces VP + PID (see StanceForces)
-            tau_ext = min(max(self._tau_external, -self._tau_max), self._tau_max)
-            return StanceForces(f_sp, f_dp, 0.0, tau_ext)
-        tau_vp = virtual_point_torque(s, self._vp, self._tau_max)
-        tau_pid = 0.0
-        if self._pid is not None:
-            tau_pid = pid_torque(s.theta, s.omega, self._pid_integral, self._pid, self._theta_des)
-            total = min(max(tau_vp + tau_pid, -self._tau_max), self._tau_max)
-            tau_pid = total - tau_vp
-        return StanceForces(f_sp, f_dp, tau_vp, tau_pid)
+        tm = self.tmodel
+        trunk, leg = tm.trunk_state(data), tm.leg_state(data)
+        pid, vp, ext = self._pid, self._vp, self._tau_external
+        return StanceForces(
+            *stance_forces(
+                self._k,
+                self._c,
+                self._l0,
+                self._r_hc,
+                self._bilinear,
+                self._tau_max,
+                trunk.x,
+                trunk.y,
+                trunk.theta,
+                trunk.omega,
+                leg.l,
+                leg.ldot,
+                leg.psi,
+                vp.r_vp,
+                vp.theta_vp,
+                pid is not None,
+                pid.kp if pid is not None else 0.0,
+                pid.kd if pid is not None else 0.0,
+                pid.ki if pid is not None else 0.0,
+                self._pid_integral,
+                self._theta_des,
+                ext is not None,
+                ext if ext is not None else 0.0,
+            )
+        )
 
     # --- what the MuJoCo callbacks run ------------------------------------------------------------------
     def control(self, data: mujoco.MjData) -> None:
@@ -195,8 +261,7 @@ class StanceLaw:
         if not self._stance:
             data.ctrl[ids.act_hip] = 0.0
             return
-        f = self.forces(data)
-        data.ctrl[ids.act_hip] = f.tau_hip
+        data.ctrl[ids.act_hip] = self.forces(data).tau_hip
 
     def passive(self, data: mujoco.MjData) -> None:
         if not self._stance:

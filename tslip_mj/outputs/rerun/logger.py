@@ -68,15 +68,13 @@ Entity paths (relative to that prefix):
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import os
 import shutil
 import socket
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -86,15 +84,16 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from controllers.virtual_point import VirtualPoint, virtual_point_position
-
-from .metrics import estimate_vp, grf_parts, leg_geometry, mechanical_energy, powers
-from .params import TSLIPParams
-from .sim import SERIES_FIELDS
+from ...analysis.metrics import cumulative_work, estimate_vp, grf_parts, leg_geometry, mechanical_energy, powers
+from ...analysis.records import gait_record
+from ...controllers.virtual_point import VirtualPoint, virtual_point_position
+from ...core.params import TSLIPParams
+from ...core.series import SERIES_FIELDS
+from ...study.storage import SavedCondition, SavedStep, load_steady, select_conditions
 
 if TYPE_CHECKING:
-    from .gait import Gait
-    from .sim import Simulation, StepResult
+    from ...analysis.gait import Gait
+    from ...core.sim import Simulation
 
 APP_ID = "tslip_mj"  # blueprints are keyed by the application id
 DEFAULT_DECIMATION = 5  # log every 5th physics sample (1 ms of simulated time at dt = 2e-4 s)
@@ -160,48 +159,9 @@ _PANELS: tuple[tuple[str, str], ...] = (
 
 
 # --- data -------------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class StepRecord:
-    """What the logger needs of one recorded apex-to-apex step: its series (SERIES_FIELDS) and its VP."""
-
-    series: Mapping[str, np.ndarray]
-    vp: VirtualPoint
-    theta_td: float  # rad, touch-down leg angle
-
-    @classmethod
-    def from_result(cls, step: StepResult) -> StepRecord:
-        """From a `StepResult` recorded with record=True."""
-        if step.series is None:
-            raise ValueError("the step was not recorded (run_step(record=True))")
-        return cls(step.series, step.vp, step.theta_td)
-
-    @classmethod
-    def from_npz(cls, path: Path) -> StepRecord:
-        """From a `steady_step.npz` written by `tslip_mj.results.save_series`."""
-        try:
-            with np.load(path) as z:
-                missing = [k for k in (*SERIES_FIELDS, "r_vp", "theta_vp", "theta_td") if k not in z.files]
-                if missing:
-                    raise ValueError(f"{path}: not a saved steady step (missing {', '.join(missing)})")
-                series = {k: np.asarray(z[k], dtype=np.float64) for k in SERIES_FIELDS}
-                vp = VirtualPoint(float(z["r_vp"]), float(z["theta_vp"]))
-                theta_td = float(z["theta_td"])
-        except (OSError, EOFError) as e:
-            raise ValueError(f"{path}: cannot read the saved steady step ({e})") from None
-        return cls(series, vp, theta_td)
-
-
 def _xyz(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Planar points as 3-D rows in the z = 0 plane."""
     return np.column_stack([x, y, np.zeros_like(x)])
-
-
-def _cumulative(p: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Trapezoidal running integral, 0 at the first sample (the same rule as metrics' works)."""
-    out = np.zeros_like(p)
-    if p.size > 1:
-        out[1:] = np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))
-    return out
 
 
 def _event_rows(s: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -511,16 +471,14 @@ class RerunLogger:
 
         Returns the number of steady steps logged (0 when the gait has none).
         """
-        from .results import gait_record
-
         self._static(prefix, gait.params)
         self.log_info(prefix, record_markdown(gait_record(gait)))
         self._history(prefix, gait.history)
         if not gait.ok or gait.step is None or gait.step.series is None:
             return 0
-        return self.log_steady(StepRecord.from_result(gait.step), gait.params, prefix=prefix, steps=steps)
+        return self.log_steady(SavedStep.from_result(gait.step), gait.params, prefix=prefix, steps=steps)
 
-    def log_steady(self, record: StepRecord, params: TSLIPParams, *, prefix: str = "", steps: int | None = None) -> int:
+    def log_steady(self, record: SavedStep, params: TSLIPParams, *, prefix: str = "", steps: int | None = None) -> int:
         """`steps` copies of a periodic step, each shifted by one stride and one step time; returns the count."""
         n = self.steps if steps is None else int(steps)
         s = record.series
@@ -532,7 +490,7 @@ class RerunLogger:
 
     def log_step(
         self,
-        record: StepRecord,
+        record: SavedStep,
         params: TSLIPParams,
         step_index: int = 0,
         *,
@@ -746,9 +704,9 @@ class RerunLogger:
             "power/leg": pw["leg"],
             "power/hip": pw["hip"],
             "power/damper": pw["damper"],
-            "work/leg": _cumulative(pw["leg"], t),
-            "work/hip": _cumulative(pw["hip"], t),
-            "work/damper": _cumulative(pw["damper"], t),
+            "work/leg": cumulative_work(pw["leg"], t),
+            "work/hip": cumulative_work(pw["hip"], t),
+            "work/damper": cumulative_work(pw["damper"], t),
             "energy/mechanical": mechanical_energy(s, params),
             "phase/stance": s["stance"],
         }
@@ -868,184 +826,7 @@ def record_markdown(rec: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-# --- command line -------------------------------------------------------------------------------------------
-def _positive_int(name: str) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
-        return v
-
-    return parse
-
-
-def _seconds(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--rerun-serve-seconds must be a number, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0.0):
-        raise argparse.ArgumentTypeError(f"--rerun-serve-seconds must be finite and >= 0, got {text!r}")
-    return v
-
-
-def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
-    """The Rerun options of `tslip run` and `tslip view`."""
-    g = parser.add_argument_group("Rerun recording (entity paths: tslip_mj.rerun_log)")
-    g.add_argument("--rrd", metavar="PATH", default=None, help="write a Rerun recording to PATH (headless)")
-    g.add_argument("--rerun", action="store_true", help="open the Rerun viewer (no display: write a file instead)")
-    g.add_argument("--rerun-serve", action="store_true", help="serve the recording to a browser (until Ctrl-C)")
-    g.add_argument(
-        "--rerun-serve-seconds", type=_seconds, default=None, metavar="S", help="with --rerun-serve: stop after S s"
-    )
-    g.add_argument(
-        "--rerun-decimation",
-        type=_positive_int("--rerun-decimation"),
-        default=DEFAULT_DECIMATION,
-        metavar="N",
-        help=f"log every N-th physics sample, events always (default {DEFAULT_DECIMATION})",
-    )
-    g.add_argument(
-        "--rerun-steps",
-        type=_positive_int("--rerun-steps"),
-        default=DEFAULT_STEPS,
-        metavar="N",
-        help=f"copies of the steady step in the recording (default {DEFAULT_STEPS})",
-    )
-
-
-def _sinks_from_args(args: argparse.Namespace, spawn_default: bool = False) -> SinkOptions:
-    rrd = getattr(args, "rrd", None)
-    spawn = bool(getattr(args, "rerun", False))
-    serve = bool(getattr(args, "rerun_serve", False))
-    if spawn_default and rrd is None and not spawn and not serve:
-        spawn = True
-    return SinkOptions(
-        rrd=Path(rrd) if rrd else None,
-        spawn=spawn,
-        serve=serve,
-        serve_seconds=getattr(args, "rerun_serve_seconds", None),
-    )
-
-
-def logger_from_args(args: argparse.Namespace, prefixes: Sequence[str] = ("",)) -> RerunLogger:
-    """The logger that `tslip run` asked for (--rrd / --rerun / --rerun-serve and their options)."""
-    out = getattr(args, "out", None)
-    fallback = Path(out) / "recording.rrd" if out else Path(FALLBACK_RRD)
-    return RerunLogger(
-        _sinks_from_args(args),
-        decimation=getattr(args, "rerun_decimation", DEFAULT_DECIMATION),
-        steps=getattr(args, "rerun_steps", DEFAULT_STEPS),
-        prefixes=prefixes,
-        fallback_rrd=fallback,
-    )
-
-
 # --- saved results (tslip view) -----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SavedCondition:
-    """One saved condition: its id (folder name), its JSON record, its steady step and parameters."""
-
-    condition_id: str
-    folder: Path
-    record: Mapping[str, Any]
-    step: StepRecord
-    params: TSLIPParams
-
-
-def find_conditions(results_dir: str | Path) -> dict[str, Path]:
-    """Condition id -> folder: a run folder (result.json) is one condition, a study has `conditions/<id>/`."""
-    d = Path(results_dir)
-    if not d.is_dir():
-        raise ValueError(f"{d}: no such folder")
-    if (d / "result.json").is_file():
-        return {d.resolve().name: d}
-    c = d / "conditions"
-    if c.is_dir():
-        found = {p.name: p for p in sorted(c.iterdir()) if (p / "result.json").is_file()}
-        if not found:
-            raise ValueError(f"{c}: no condition folders with a result.json")
-        return found
-    raise ValueError(f"{d}: neither a run folder (result.json) nor a study folder (conditions/)")
-
-
-def _read_record(folder: Path) -> dict[str, Any]:
-    path = folder / "result.json"
-    try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ValueError(f"{path}: cannot read the result ({e})") from None
-
-
-def _parse_speed_rvp(text: str) -> tuple[float, float] | None:
-    for sep in (",", "/", ":"):
-        if sep in text:
-            a, _, b = text.partition(sep)
-            try:
-                return float(a), float(b)
-            except ValueError:
-                return None
-    return None
-
-
-def select_conditions(results_dir: str | Path, selectors: Sequence[str] | None) -> list[tuple[str, Path]]:
-    """The conditions chosen by --condition: an id, SPEED,R_VP (also SPEED/R_VP), or 'all'."""
-    found = find_conditions(results_dir)
-    ids = list(found)
-    if not selectors:
-        if len(found) == 1:
-            return list(found.items())
-        shown = ", ".join(ids[:6]) + (", ..." if len(ids) > 6 else "")
-        raise ValueError(
-            f"{results_dir}: a study of {len(ids)} conditions: choose with --condition ID, SPEED,R_VP or all "
-            f"(ids: {shown})"
-        )
-    chosen: dict[str, Path] = {}
-    for sel in selectors:
-        if sel == "all":
-            chosen.update(found)
-            continue
-        if sel in found:
-            chosen[sel] = found[sel]
-            continue
-        sv = _parse_speed_rvp(sel)
-        if sv is None:
-            shown = ", ".join(ids[:6]) + (", ..." if len(ids) > 6 else "")
-            raise ValueError(f"--condition {sel}: no condition with that id in {results_dir} (ids: {shown})")
-        hits = []
-        for cid, folder in found.items():
-            p = _read_record(folder).get("params", {})
-            if math.isclose(p.get("speed", math.nan), sv[0], abs_tol=1e-9) and math.isclose(
-                p.get("r_vp", math.nan), sv[1], abs_tol=1e-9
-            ):
-                hits.append(cid)
-        if not hits:
-            raise ValueError(
-                f"--condition {sel}: no condition with speed {sv[0]:g} m/s and r_vp {sv[1]:g} m in {results_dir}"
-            )
-        for cid in hits:
-            chosen[cid] = found[cid]
-    return list(chosen.items())
-
-
-def load_condition(condition_id: str, folder: Path) -> SavedCondition:
-    """Read a condition's result.json and steady_step.npz; ValueError when it has no steady step."""
-    rec = _read_record(folder)
-    npz = folder / "steady_step.npz"
-    if rec.get("status") != "ok" or not npz.is_file():
-        reason = f": {rec['reason']}" if rec.get("reason") else ""
-        raise ValueError(f"{folder}: no steady step to show (status {rec.get('status')}{reason})")
-    p = rec.get("params", {})
-    try:
-        params = TSLIPParams(**{k: p[k] for k in ("m", "J", "k", "l0", "r_hc", "c", "damping")})
-    except KeyError as e:
-        raise ValueError(f"{folder / 'result.json'}: parameter {e} missing") from None
-    return SavedCondition(condition_id, folder, rec, StepRecord.from_npz(npz), params)
-
-
 def view_results(
     results_dir: str | Path,
     selectors: Sequence[str] | None,
@@ -1057,7 +838,7 @@ def view_results(
     stream: TextIO | None = None,
 ) -> list[SavedCondition]:
     """Saved steady steps -> one recording (no simulation). Several conditions go under conditions/<id>/."""
-    conds = [load_condition(cid, folder) for cid, folder in select_conditions(results_dir, selectors)]
+    conds = [load_steady(cid, folder) for cid, folder in select_conditions(results_dir, selectors)]
     if len(conds) == 1:
         prefixes = [""]
     else:
@@ -1076,36 +857,3 @@ def view_results(
             logger.log_info(prefix, f"condition `{c.condition_id}`\n\n" + record_markdown(c.record))
             logger.log_steady(c.step, c.params, prefix=prefix)
     return conds
-
-
-def _view(args: argparse.Namespace) -> int:
-    conds = view_results(
-        args.results_dir,
-        args.condition,
-        _sinks_from_args(args, spawn_default=True),
-        decimation=args.rerun_decimation,
-        steps=args.rerun_steps,
-    )
-    ids = ", ".join(c.condition_id for c in conds)
-    print(f"logged {len(conds)} condition(s) ({ids}), {args.rerun_steps} step(s) each")
-    return 0
-
-
-def add_view_parser(sub: Any) -> None:
-    """`tslip view RESULTS_DIR [--condition ...] [--rrd PATH]`: saved steady steps as a Rerun recording."""
-    p = sub.add_parser(
-        "view",
-        help="turn saved steady steps (tslip run --out, or a study) into a Rerun recording",
-        description="Turn saved steady steps into a Rerun recording without simulating again. Without --rrd, "
-        "--rerun or --rerun-serve: open the viewer, or write RESULTS_DIR/recording.rrd when there is no display.",
-    )
-    p.add_argument("results_dir", metavar="RESULTS_DIR", help="a `tslip run --out` folder or a study folder")
-    p.add_argument(
-        "--condition",
-        action="append",
-        default=None,
-        metavar="ID|SPEED,R_VP|all",
-        help="condition of a study: folder id under conditions/, or speed and r_vp (repeatable)",
-    )
-    add_rerun_arguments(p)
-    p.set_defaults(func=_view)

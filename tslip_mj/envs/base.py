@@ -13,13 +13,13 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from controllers.state import ApexState
-from controllers.validation import check_choice, check_range
-
-from ..damping import default_damping
-from ..gait import initial_guess
-from ..params import DAMPING_LAWS, SimConfig, TSLIPParams
-from ..sim import Phase, Simulation
+from ..analysis.damping import default_damping
+from ..analysis.gait import initial_guess
+from ..analysis.metrics import ground_reaction_force as grf_of_parts
+from ..controllers.state import ApexState
+from ..controllers.validation import check_choice, check_range
+from ..core.params import DAMPING_LAWS, SimConfig, TSLIPParams
+from ..core.sim import Phase, Simulation
 
 MAX_RENDER_WIDTH, MAX_RENDER_HEIGHT = 1280, 720  # models/scene.xml <global offwidth offheight>
 GRF_ARROW_M_PER_BODY_WEIGHT = 0.4  # m of arrow per m*g of ground reaction force
@@ -52,20 +52,14 @@ def check_int(name: str, value: Any, low: int, high: int) -> int:
 
 
 def resolve_damping(damping_c: float | None, damping: str, speed: float) -> float:
-    """The damping coefficient: the given one, else the study's tuned default for this speed.
-
-    Until `tslip tune` has written `tslip_mj/data/damping_default.csv`, the default falls back to the start
-    values of `tslip_mj.damping.tune_damping` (c = 1000 N s/m^2 at 4 m/s to 410 at 10 m/s, bilinear).
-    """
+    """The damping coefficient: the given one, else the study's tuned default for this speed
+    (`tslip_mj/data/damping_default.csv`, written by `tslip tune`)."""
     check_choice("damping", damping, DAMPING_LAWS)
     unit = "N*s/m^2" if damping == "bilinear" else "N*s/m"
     if damping_c is not None:
         return check_range("damping_c", damping_c, 0.0, 1e7, unit)
     try:
         return default_damping(speed, damping)
-    except FileNotFoundError:
-        c = float(np.interp(speed, [4.0, 10.0], [1000.0, 410.0]))
-        return c * 0.07 if damping == "linear" else c
     except ValueError as e:
         raise ValueError(f"damping_c = None: {e}; give damping_c to the environment") from None
 
@@ -97,19 +91,16 @@ def start_apex(speed: float, theta_des: float, noise: float, rng: np.random.Gene
 def ground_reaction_force(sim: Simulation) -> tuple[np.ndarray, np.ndarray] | None:
     """(foot point, GRF) in the plane (m, N) during stance, from the template's law; None in flight.
 
-    GRF = F_a*e + (tau_H/l)*e_perp (model-spec.md), with the axial force and hip torque the stance law applies.
+    GRF = F_a*e + (tau_H/l)*e_perp (docs/conventions.md), with the axial force and hip torque the stance law
+    applies, by the function the study's metrics use (`tslip_mj.analysis.metrics.ground_reaction_force`).
     """
     if sim.phase is not Phase.STANCE:
         return None
     tm, d = sim.tmodel, sim.data
-    x, y, th, *_ = tm.trunk_state(d)
-    hx, hy = tm.hip_position(x, y, th)
-    fx, fy = tm.anchor_position(d)
+    leg = tm.leg_state(d)
     f = sim.law.forces(d)
-    l = math.hypot(hx - fx, hy - fy)
-    ex, ey = (hx - fx) / l, (hy - fy) / l
-    t = f.tau_hip / l
-    return np.array([fx, fy]), np.array([f.f_axial * ex - t * ey, f.f_axial * ey + t * ex])
+    gx, gy = grf_of_parts(f.f_spring, f.f_damper, f.tau_hip, leg.l, -math.sin(leg.psi), math.cos(leg.psi))
+    return np.array(tm.anchor_position(d)), np.array([gx, gy])
 
 
 class FrameRenderer:

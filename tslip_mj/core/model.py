@@ -1,7 +1,8 @@
 """Build the MuJoCo model from the MJCF files and the parameter dataclasses; name its state.
 
 `build_spec` is the one place where TSLIPParams and SimConfig numbers enter the model. `TSLIPModel` looks up
-every id once by name and is the only code that knows which qpos/qvel entry is which.
+every id once by name and is the only code that knows which qpos/qvel entry is which: it hands out the trunk and
+leg states as named tuples.
 """
 
 from __future__ import annotations
@@ -10,23 +11,29 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from .native import USERDATA_SIZE
+from .layout import (
+    ACTUATOR_HIP,
+    ANCHOR_BODY,
+    EQUALITY_STANCE,
+    JOINT_HIP,
+    JOINT_LEG,
+    JOINT_PITCH,
+    JOINT_X,
+    JOINT_Z,
+    SHANK_BODY,
+    SITE_COM,
+    SITE_FOOT,
+    SITE_HIP,
+    THIGH_BODY,
+    TRUNK_BODY,
+    USERDATA_SIZE,
+)
 from .params import SimConfig, TSLIPParams
-
-# Element names: the interface between the MJCF files and the code.
-TRUNK_BODY = "trunk"
-THIGH_BODY = "thigh"
-SHANK_BODY = "shank"
-ANCHOR_BODY = "anchor"
-JOINT_X, JOINT_Z, JOINT_PITCH = "trunk_x", "trunk_z", "trunk_pitch"
-JOINT_HIP, JOINT_LEG = "hip", "leg_length"
-SITE_COM, SITE_HIP, SITE_FOOT, SITE_ANCHOR = "com", "hip", "foot", "anchor"
-ACTUATOR_HIP = "hip"
-EQUALITY_STANCE = "stance_foot"
 
 _INTEGRATORS = {
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -36,11 +43,8 @@ _INTEGRATORS = {
 
 
 def models_dir() -> Path:
-    """Folder holding the MJCF files (shipped inside the package as `tslip_mj/models`)."""
-    packaged = resources.files("tslip_mj") / "models"
-    if packaged.is_dir():
-        return Path(str(packaged))
-    return Path(__file__).resolve().parent.parent / "models"
+    """Folder holding the MJCF files (the repository's `models/`, installed as `tslip_mj.models`)."""
+    return Path(str(resources.files("tslip_mj.models")))
 
 
 def scene_path() -> Path:
@@ -87,7 +91,7 @@ def build_spec(params: TSLIPParams, config: SimConfig) -> mujoco.MjSpec:
     spec.site(SITE_FOOT).pos = [0.0, 0.0, 0.0]
     spec.site("trunk_top").pos = [0.0, 0.0, 0.5 * params.l0]
 
-    spec.nuserdata = USERDATA_SIZE  # per-simulation settings of the native stance law (tslip_mj.native)
+    spec.nuserdata = USERDATA_SIZE  # per-simulation settings of the stance law (tslip_mj.core.layout)
 
     eq = spec.equality(EQUALITY_STANCE)
     eq.solref = [config.constraint_timeconst_steps * config.timestep, 1.0]
@@ -166,6 +170,26 @@ def lookup_ids(model: mujoco.MjModel) -> Ids:
     )
 
 
+class TrunkState(NamedTuple):
+    """Trunk CoM position and velocity and pitch (planar: x forward, y up; pitch CCW, backward positive)."""
+
+    x: float  # m
+    y: float  # m
+    theta: float  # rad
+    vx: float  # m/s
+    vy: float  # m/s
+    omega: float  # rad/s
+
+
+class LegState(NamedTuple):
+    """Leg length and its rate, absolute leg angle from the downward vertical (positive: foot ahead) and its rate."""
+
+    l: float  # m
+    ldot: float  # m/s
+    psi: float  # rad
+    psi_dot: float  # rad/s
+
+
 class TSLIPModel:
     """A compiled model with named access to the template's state.
 
@@ -183,10 +207,10 @@ class TSLIPModel:
         self._z0 = params.l0 + params.r_hc
 
     # --- trunk -------------------------------------------------------------------------------------------
-    def trunk_state(self, data: mujoco.MjData) -> tuple[float, float, float, float, float, float]:
-        """(x, y, theta, vx, vy, omega) of the trunk CoM and pitch."""
+    def trunk_state(self, data: mujoco.MjData) -> TrunkState:
+        """The trunk CoM and pitch."""
         i, q, v = self.ids, data.qpos, data.qvel
-        return (
+        return TrunkState(
             float(q[i.qx]),
             float(q[i.qz]) + self._z0,
             float(q[i.qpitch]),
@@ -207,10 +231,10 @@ class TSLIPModel:
         return x + r * math.sin(theta), y - r * math.cos(theta)
 
     # --- leg ---------------------------------------------------------------------------------------------
-    def leg_state(self, data: mujoco.MjData) -> tuple[float, float, float, float]:
-        """(l, ldot, psi, psi_dot): leg length and rate, absolute leg angle and rate."""
+    def leg_state(self, data: mujoco.MjData) -> LegState:
+        """Leg length and rate, absolute leg angle and rate."""
         i, q, v = self.ids, data.qpos, data.qvel
-        return (
+        return LegState(
             self.params.l0 + float(q[i.qleg]),
             float(v[i.vleg]),
             float(q[i.qpitch] + q[i.qhip]),
@@ -227,10 +251,9 @@ class TSLIPModel:
 
     def foot_position(self, data: mujoco.MjData) -> tuple[float, float]:
         """Foot from the kinematic chain (not from the constraint anchor)."""
-        x, y, th, *_ = self.trunk_state(data)
-        hx, hy = self.hip_position(x, y, th)
-        l, _, psi, _ = self.leg_state(data)
-        return hx + l * math.sin(psi), hy - l * math.cos(psi)
+        trunk, leg = self.trunk_state(data), self.leg_state(data)
+        hx, hy = self.hip_position(trunk.x, trunk.y, trunk.theta)
+        return hx + leg.l * math.sin(leg.psi), hy - leg.l * math.cos(leg.psi)
 
     def pin_foot(self, data: mujoco.MjData) -> tuple[float, float]:
         """Touch-down: anchor the foot where it is and give the leg joints the rates of a fixed foot."""
@@ -242,7 +265,7 @@ class TSLIPModel:
         hx, hy = self.hip_position(x, y, th)
         r = self.params.r_hc
         vhx, vhy = vx + r * math.cos(th) * om, vy + r * math.sin(th) * om
-        l, _, psi, _ = self.leg_state(data)
+        l = self.leg_state(data).l
         ex, ey = (hx - fx) / l, (hy - fy) / l  # foot -> hip
         ldot = vhx * ex + vhy * ey
         psi_dot = (ex * vhy - ey * vhx) / l  # rate of the foot->hip direction equals that of the leg

@@ -11,13 +11,10 @@ Angles are counter-clockwise positive (backward pitch > 0), as everywhere in the
 
 from __future__ import annotations
 
-import argparse
 import functools
-import json
 import math
 import textwrap
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -26,9 +23,10 @@ from matplotlib.colors import LinearSegmentedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from .metrics import estimate_vp, grf_parts, leg_geometry, powers
-from .params import TSLIPParams
-from .study import TABLE_FILE, read_table
+from ...analysis.damping import duty_factor_band
+from ...analysis.metrics import cumulative_work, estimate_vp, grf_parts, leg_geometry, powers
+from ...core.params import TSLIPParams
+from ...study.storage import SavedCondition, StudyData
 
 FIGURES_DIR = "figures"
 FIG_SPEED = 5.0  # m/s: the speed of the single-speed figures (the grid speed nearest to it)
@@ -56,116 +54,10 @@ RC = {
 }
 
 
-# --- saved data -------------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Condition:
-    """One saved gait: its result.json and, if it has a steady gait, its steady step's series."""
-
-    cid: str
-    record: dict
-    series: dict[str, np.ndarray] | None
-
-    @property
-    def ok(self) -> bool:
-        return self.record.get("status") == "ok" and self.series is not None
-
-    @property
-    def speed(self) -> float:
-        return float(self.record["params"]["speed"])
-
-    @property
-    def r_vp(self) -> float:
-        return float(self.record["params"]["r_vp"])
-
-    @property
-    def params(self) -> TSLIPParams:
-        p = self.record["params"]
-        return TSLIPParams(
-            m=p["m"], J=p["J"], k=p["k"], l0=p["l0"], r_hc=p["r_hc"], c=p["c"] or 0.0, damping=p["damping"]
-        )
-
-    def why_not(self) -> str:
-        """Why this condition has nothing to draw ('' if it has)."""
-        if self.ok:
-            return ""
-        if self.record.get("status") != "ok":
-            return f"{self.cid}: {self.record.get('status')} ({self.record.get('reason') or 'no reason given'})"
-        return f"{self.cid}: no steady_step.npz"
-
-
-def load_condition(folder: Path) -> Condition | None:
-    """A condition folder (result.json + optional steady_step.npz), or None if it has no result.json."""
-    folder = Path(folder)
-    path = folder / "result.json"
-    if not path.exists():
-        return None
-    rec = json.loads(path.read_text())
-    npz = folder / "steady_step.npz"
-    series = None
-    if npz.exists():
-        with np.load(npz) as d:
-            series = {k: np.asarray(d[k]) for k in d.files}
-    return Condition(rec.get("condition_id", folder.name), rec, series)
-
-
-class StudyData:
-    """Read access to a study folder: the table rows, the grid's conditions and the comparison gaits."""
-
-    def __init__(self, root: Path) -> None:
-        root = Path(root)
-        if not root.is_dir():
-            raise ValueError(f"{root}: no such study folder")
-        table = root / TABLE_FILE
-        if not table.exists():
-            raise ValueError(f"{root}: not a study folder (no {TABLE_FILE}); run `tslip study --out {root}` first")
-        self.root = root
-        self.rows = read_table(table)
-        self._cache: dict[tuple[str, str], Condition | None] = {}
-
-    @property
-    def speeds(self) -> list[float]:
-        return sorted({float(r["speed"]) for r in self.rows if r.get("speed") is not None})
-
-    @property
-    def radii(self) -> list[float]:
-        return sorted({float(r["r_vp"]) for r in self.rows if r.get("r_vp") is not None})
-
-    def nearest_speed(self, v: float) -> float | None:
-        return min(self.speeds, key=lambda s: abs(s - v)) if self.speeds else None
-
-    def nearest_radius(self, r: float) -> float | None:
-        return min(self.radii, key=lambda s: abs(s - r)) if self.radii else None
-
-    def row(self, speed: float, r_vp: float) -> dict | None:
-        for row in self.rows:
-            if _close(row.get("speed"), speed) and _close(row.get("r_vp"), r_vp):
-                return row
-        return None
-
-    def condition(self, cid: str, folder: str = "conditions") -> Condition | None:
-        key = (folder, cid)
-        if key not in self._cache:
-            self._cache[key] = load_condition(self.root / folder / cid)
-        return self._cache[key]
-
-    def grid_condition(self, speed: float, r_vp: float) -> Condition | None:
-        row = self.row(speed, r_vp)
-        return None if row is None else self.condition(str(row["condition_id"]))
-
-    def extra(self, prefix: str) -> Condition | None:
-        """The comparison gait in extras/ whose folder name starts with `prefix` (e.g. 'linear_')."""
-        folder = self.root / "extras"
-        if not folder.is_dir():
-            return None
-        names = sorted(p.name for p in folder.iterdir() if p.is_dir() and p.name.startswith(prefix))
-        return self.condition(names[0], "extras") if names else None
-
-
 def _close(a, b, tol: float = 1e-9) -> bool:
     return a is not None and b is not None and abs(float(a) - float(b)) < tol
 
 
-# --- derived series (pure functions of one saved step) ---------------------------------------------------------
 def stance_mask(series: dict[str, np.ndarray]) -> np.ndarray:
     return np.asarray(series["stance"]) > 0
 
@@ -191,12 +83,6 @@ def stride_from_touchdown(series: dict[str, np.ndarray], n_steps: int = 2) -> tu
     taus = np.concatenate([tau + k * T for k in range(n_steps)])
     ths = np.tile(one, n_steps)
     return taus / (2.0 * T) * 100.0, ths
-
-
-def cumulative_work(power: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Running trapezoidal integral of a power series (J), starting at 0."""
-    inc = 0.5 * (power[1:] + power[:-1]) * np.diff(t)
-    return np.concatenate([[0.0], np.cumsum(inc)])
 
 
 def stance_energy(series: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -347,7 +233,7 @@ def fig_damping_linear_vs_bilinear(study: StudyData, out: Path) -> list[Path]:
 
 
 # --- Fig. 4 -----------------------------------------------------------------------------------------------------
-def _grf_pattern(ax, ax_mag, cond: Condition, color, n_lines: int = 36) -> None:
+def _grf_pattern(ax, ax_mag, cond: SavedCondition, color, n_lines: int = 36) -> None:
     """GRF lines from the foot in the non-rotating hip frame, coloured by the trunk's rotation direction."""
     s, p = cond.series, cond.params
     st = stance_mask(s)
@@ -427,7 +313,6 @@ def fig_grf_patterns_vp(study: StudyData, out: Path) -> list[Path]:
 @_styled
 def fig_duty_factor_vs_speed(study: StudyData, out: Path) -> list[Path]:
     """Fig. 5: duty factor over the human band, touch-down angle (two readings) and damping vs speed."""
-    from .damping import duty_factor_band
 
     band = duty_factor_band()
     fig, axes = _figure(1, 3, figsize=(10.8, 3.6))
@@ -746,16 +631,3 @@ def make_figures(root: Path) -> list[Path]:
     for fig in FIGURES:
         paths += fig(study, out)
     return paths
-
-
-# --- command line ----------------------------------------------------------------------------------------------
-def add_figures_parser(sub) -> None:
-    p = sub.add_parser("figures", help="draw the study's figures (PNG + PDF) from its saved data")
-    p.add_argument("dir", help="study folder (made by `tslip study`)")
-    p.set_defaults(func=_figures_main)
-
-
-def _figures_main(args: argparse.Namespace) -> int:
-    for path in make_figures(Path(args.dir)):
-        print(path)
-    return 0

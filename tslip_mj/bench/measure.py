@@ -21,7 +21,6 @@ Benchmarks, not tests: nothing here asserts a time.
 
 from __future__ import annotations
 
-import argparse
 import gc
 import math
 import os
@@ -32,10 +31,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from controllers.virtual_point import VirtualPoint
-
-from . import callbacks, native
-from .params import SimConfig, TSLIPParams
+from ..controllers.virtual_point import VirtualPoint
+from ..core import callbacks, native
+from ..core.layout import S_STANCE
+from ..core.params import SimConfig, TSLIPParams
 
 SPEED = 5.0  # m/s, the benchmark condition
 R_VP = -0.2  # m
@@ -75,7 +74,7 @@ def _cores() -> str:
 def damping_for(speed: float) -> tuple[float, str]:
     """The shipped damping at this speed if the tuned table exists, else the fixed fallback."""
     try:
-        from .damping import default_damping
+        from ..analysis.damping import default_damping
 
         return float(default_damping(speed)), "data/damping_default.csv"
     except (ImportError, OSError, KeyError, ValueError):
@@ -125,7 +124,7 @@ def replay_python_loop(sim, states: np.ndarray, paths: tuple[str, ...], repeat: 
     stance = []
     for row in states:  # the phase of each state, from the settings the native law keeps in userdata
         mujoco.mj_setState(m, d, row, sig)
-        stance.append(bool(d.userdata[native.S_STANCE]))
+        stance.append(bool(d.userdata[S_STANCE]))
     m.opt.timestep = sim.config.timestep
 
     def loop(step: bool) -> float:
@@ -215,8 +214,9 @@ def run_bench(
     """Run every measurement and print (through `echo`) one line each; return the lines."""
     import warnings
 
-    from .gait import initial_guess, solve_orbit
-    from .sim import Simulation
+    from ..analysis.gait import initial_guess
+    from ..analysis.orbit import solve_orbit
+    from ..core.sim import Simulation
 
     c, c_source = damping_for(SPEED)
     params = TSLIPParams(c=c)
@@ -272,7 +272,7 @@ def run_bench(
         out(Line("apex-to-apex step, MuJoCo, native law", wall_n * 1e3, "ms"))
         out(Line("apex-to-apex step, MuJoCo, Python law", wall_p * 1e3, "ms", wall_n * 1e3, "native"))
         try:
-            from .reference import reference_step
+            from ..analysis.reference import reference_step
         except ImportError:
             echo("apex-to-apex step, exact scipy reference: skipped (tslip_mj.reference not available)")
         else:
@@ -336,8 +336,8 @@ def rerun_line(params: TSLIPParams) -> Line:
     import tempfile
     from pathlib import Path
 
-    from .gait import solve_orbit
-    from .rerun_log import RerunLogger, SinkOptions
+    from ..analysis.orbit import solve_orbit
+    from ..outputs.rerun import RerunLogger, SinkOptions
 
     t0 = time.perf_counter()
     gait = solve_orbit(params, SPEED, R_VP, THETA_DES)
@@ -356,7 +356,8 @@ def study_lines(large: bool = False) -> list[Line]:
     import tempfile
     from pathlib import Path
 
-    from .study import StudySpec, run_study
+    from ..study.runner import run_study
+    from ..study.spec import StudySpec
 
     out = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -372,38 +373,3 @@ def study_lines(large: bool = False) -> list[Line]:
             wall = time.perf_counter() - t0
             out.append(Line("tslip study, 196 conditions (14 speeds x 14 radii)", wall, "s", base, "default grid"))
     return out
-
-
-def _run(args: argparse.Namespace) -> int:
-    if not 1 <= args.repeat <= 1000:
-        raise ValueError(f"--repeat = {args.repeat} is out of range: allowed [1, 1000]")
-    if args.threads is not None and not 1 <= args.threads <= 256:
-        raise ValueError(f"--threads = {args.threads} is out of range: allowed [1, 256]")
-    run_bench(
-        quick=args.quick,
-        repeat=args.repeat,
-        batch_threads=args.threads,
-        study=args.study or args.study_large,
-        study_large=args.study_large,
-    )
-    return 0
-
-
-def add_bench_parser(sub) -> None:
-    """Add the `bench` sub-command to the `tslip` sub-parsers."""
-    p = sub.add_parser("bench", help="measure the cost of the controlled model (ratios, with the core count)")
-    p.add_argument("--quick", action="store_true", help="skip the slow Python-law steady gait")
-    p.add_argument("--repeat", type=int, default=7, help="repetitions per timing; the best is kept")
-    p.add_argument("--threads", type=int, default=None, help="threads of the mujoco.batch line (default: cores)")
-    p.add_argument("--study", action="store_true", help="also time the default study (about a minute)")
-    p.add_argument("--study-large", action="store_true", help="also time a 196-condition study (a few minutes)")
-    p.set_defaults(func=_run)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`scripts/bench.py`: the same as `tslip bench`."""
-    parser = argparse.ArgumentParser(prog="bench.py", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command")
-    add_bench_parser(sub)
-    args = parser.parse_args(["bench", *(argv if argv is not None else [])])
-    return int(args.func(args))

@@ -1,4 +1,4 @@
-"""Per-step metrics of a recorded step, exactly as defined in model-spec.md, and the GRF decomposition.
+"""Per-step metrics of a recorded step, exactly as defined in docs/conventions.md, and the GRF decomposition.
 
 All inputs are the series of one apex-to-apex step (`StepResult.series`). Works are integrated with the
 trapezoidal rule over the physics-step samples, whose end points are the located events.
@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from .params import SimConfig, TSLIPParams
-from .sim import StepResult
+from ..core.params import SimConfig, TSLIPParams
+from ..core.sim import StepResult
 
 METRIC_KEYS = (
     "duty_factor",
@@ -49,6 +49,42 @@ EXTRA_KEYS = (
     "vp_est_r",
 )
 
+UNITS = {
+    "duty_factor": "1",
+    "contact_time": "s",
+    "step_time": "s",
+    "trunk_mean_deg": "deg",
+    "excursion_deg": "deg",
+    "stance_omega_mean_deg_s": "deg/s",
+    "max_flexion_phase_pct": "%",
+    "leg_work_pos": "J",
+    "leg_work_neg": "J",
+    "leg_work_net": "J",
+    "hip_work_pos": "J",
+    "hip_work_neg": "J",
+    "hip_work_net": "J",
+    "damper_work": "J",
+    "peak_hip_torque": "N m",
+    "peak_leg_force": "N",
+    "max_compression": "m",
+    "max_ldot": "m/s",
+    "theta_td_deg": "deg",
+    "spring_force_peak": "N",
+    "damper_force_peak": "N",
+    "peak_grf_x": "N",
+    "min_grf_x": "N",
+    "peak_grf_y": "N",
+    "hip_work_vp": "J",
+    "hip_work_pid": "J",
+    "vp_est_hip_x": "m",
+    "vp_est_hip_y": "m",
+    "vp_est_com_x": "m",
+    "vp_est_com_y": "m",
+    "vp_est_r": "m",
+    "trunk_theta_td_deg": "deg",
+}
+"""Unit of every metric (the study's table adds `trunk_theta_td_deg`, the trunk pitch at touch-down)."""
+
 
 def leg_geometry(series: dict[str, np.ndarray], params: TSLIPParams) -> tuple[np.ndarray, ...]:
     """Hip position and the leg unit vector e (foot -> hip) and its normal e_perp, per sample."""
@@ -60,22 +96,37 @@ def leg_geometry(series: dict[str, np.ndarray], params: TSLIPParams) -> tuple[np
     return hx, hy, ex, ey, -ey, ex
 
 
+def ground_reaction_force(f_spring, f_damper, tau_hip, l, ex, ey):
+    """GRF (x, y) in N of the massless leg: F_sp*e + F_dp*e + (tau_H/l)*e_perp, e = (ex, ey) foot -> hip and
+    e_perp = (-ey, ex). Floats or arrays alike (the study's metrics and the environments share it)."""
+    f_t = tau_hip / l
+    return f_spring * ex + f_damper * ex + f_t * -ey, f_spring * ey + f_damper * ey + f_t * ex
+
+
 def grf_parts(series: dict[str, np.ndarray], params: TSLIPParams) -> dict[str, np.ndarray]:
     """GRF (N) of the template, and its spring, damper and hip parts: F_sp*e, F_dp*e, (tau/l)*e_perp."""
     _, _, ex, ey, px, py = leg_geometry(series, params)
     st = series["stance"] > 0
-    tau = series["tau_vp"] + series["tau_pid"]
-    f_t = np.where(st, tau / series["l"], 0.0)
+    tau = np.where(st, series["tau_vp"] + series["tau_pid"], 0.0)
+    f_sp, f_dp = series["f_spring"] * st, series["f_damper"] * st
+    f_t = tau / series["l"]
     out = {
-        "spring_x": series["f_spring"] * ex * st,
-        "spring_y": series["f_spring"] * ey * st,
-        "damper_x": series["f_damper"] * ex * st,
-        "damper_y": series["f_damper"] * ey * st,
+        "spring_x": f_sp * ex,
+        "spring_y": f_sp * ey,
+        "damper_x": f_dp * ex,
+        "damper_y": f_dp * ey,
         "hip_x": f_t * px,
         "hip_y": f_t * py,
     }
-    out["grf_x"] = out["spring_x"] + out["damper_x"] + out["hip_x"]
-    out["grf_y"] = out["spring_y"] + out["damper_y"] + out["hip_y"]
+    out["grf_x"], out["grf_y"] = ground_reaction_force(f_sp, f_dp, tau, series["l"], ex, ey)
+    return out
+
+
+def cumulative_work(power: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Running trapezoidal integral of a power series (J), 0 at the first sample (the rule of the works)."""
+    out = np.zeros_like(power, dtype=np.float64)
+    if power.size > 1:
+        out[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))
     return out
 
 

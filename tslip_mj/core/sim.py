@@ -17,20 +17,31 @@ from __future__ import annotations
 import enum
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
-from controllers.pid import PIDGains
-from controllers.state import ApexState
-from controllers.virtual_point import VirtualPoint
-
+from ..controllers.pid import PIDGains, PIDState
+from ..controllers.state import ApexState
+from ..controllers.virtual_point import VirtualPoint
 from . import callbacks
 from .law import StanceLaw
 from .model import TSLIPModel
 from .params import SimConfig, TSLIPParams
 from .series import SERIES_FIELDS
+from .status import Status
+
+# Health limits of a step: beyond them the runner has fallen or the integration has diverged.
+FALL_PITCH = math.radians(80.0)  # rad, |trunk pitch| beyond which the trunk has fallen over
+FALL_HIP_HEIGHT = 0.3  # of l0: a hip lower than this has collapsed
+DIVERGED_SPEED = 1e3  # m/s and rad/s: velocities beyond this mean the integration diverged
+HEALTH_CHECK_EVERY = 8  # physics steps between health checks (a fall takes far longer than 8 steps)
+LOCATE_MAX_ITER = 100  # false-position iterations per event (the bracket shrinks to event_tol in far fewer)
+
+SampleHook = Callable[["Simulation", tuple[float, ...]], None]
+"""Called as hook(sim, row) after every recorded sample (a side channel such as Rerun)."""
 
 
 class Phase(enum.Enum):
@@ -39,19 +50,11 @@ class Phase(enum.Enum):
     ASCENT = "ascent"  # flight after take-off, looking for apex
 
 
-class StepStatus(enum.Enum):
-    OK = "ok"
-    FELL = "fell"
-    NO_APEX = "no_apex"
-    DIVERGED = "diverged"
-    TIMEOUT = "timeout"
-
-
 @dataclass
 class StepResult:
     """Outcome of one apex-to-apex step."""
 
-    status: StepStatus
+    status: Status
     reason: str
     start: ApexState
     end: ApexState | None
@@ -64,10 +67,13 @@ class StepResult:
     td_foot_x: float = math.nan  # m, world
     series: dict[str, np.ndarray] | None = None
     events: list[tuple[float, str]] = field(default_factory=list)
+    # recorded steps: row of `series` at each event, on the side of the phase it starts (touch-down: the first
+    # stance sample; take-off: the first flight sample; apex: the last sample)
+    event_rows: dict[str, int] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
-        return self.status is StepStatus.OK
+        return self.status is Status.OK
 
 
 class Simulation:
@@ -88,8 +94,8 @@ class Simulation:
         self._saved = np.empty(mujoco.mj_stateSize(self.model, self._sig))
         self.phase = Phase.DESCENT
         self._psi_flight = 0.0
-        self._pid_state = None
-        self._before_switch = None
+        self._pid_state: PIDState | None = None
+        self._before_switch: Callable[[], None] | None = None
         self._g_start: tuple[float, ...] | None = None  # event values at the current state (see advance)
         self._theta_integral = 0.0
         self.time = 0.0
@@ -147,7 +153,7 @@ class Simulation:
         """
         lo, hi, glo, ghi = 0.0, dt, g0, g1
         side = 0
-        for _ in range(100):
+        for _ in range(LOCATE_MAX_ITER):
             if hi - lo <= self.config.event_tol:
                 break
             tau = hi - ghi * (hi - lo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
@@ -175,19 +181,19 @@ class Simulation:
         self._g_start = None  # the state moved to the event: the cached event values are stale
         return hi
 
-    def _check_alive(self) -> tuple[StepStatus, str] | None:
+    def _check_alive(self) -> tuple[Status, str] | None:
         x, y, th, vx, vy, om = self.tmodel.trunk_state(self.data)
         if not all(math.isfinite(v) for v in (x, y, th, vx, vy, om)):
-            return StepStatus.DIVERGED, "state became non-finite"
+            return Status.DIVERGED, "state became non-finite"
         if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            return StepStatus.DIVERGED, "MuJoCo reported a bad acceleration (the integration diverged)"
-        if max(abs(vx), abs(vy), abs(om)) > 1e3:
-            return StepStatus.DIVERGED, "velocities above 1e3 (m/s, rad/s)"
-        if abs(th) > math.radians(80.0):
-            return StepStatus.FELL, f"trunk pitched to {math.degrees(th):.1f} deg (limit 80 deg)"
+            return Status.DIVERGED, "MuJoCo reported a bad acceleration (the integration diverged)"
+        if max(abs(vx), abs(vy), abs(om)) > DIVERGED_SPEED:
+            return Status.DIVERGED, f"velocities above {DIVERGED_SPEED:g} (m/s, rad/s)"
+        if abs(th) > FALL_PITCH:
+            return Status.FELL, f"trunk pitched to {math.degrees(th):.1f} deg (limit {math.degrees(FALL_PITCH):g} deg)"
         hip_y = self.tmodel.hip_position(x, y, th)[1]
-        if hip_y < 0.3 * self.params.l0:
-            return StepStatus.FELL, f"hip dropped to {hip_y:.3f} m (limit 0.3*l0)"
+        if hip_y < FALL_HIP_HEIGHT * self.params.l0:
+            return Status.FELL, f"hip dropped to {hip_y:.3f} m (limit {FALL_HIP_HEIGHT:g}*l0)"
         return None
 
     def set_touchdown_angle(self, theta_td: float) -> None:
@@ -198,7 +204,7 @@ class Simulation:
             self.tmodel.place_leg(self.data, self._psi_flight)
 
     def set_hip_law(
-        self, vp: VirtualPoint, pid: PIDGains | None = None, theta_des: float = 0.0, pid_state=None
+        self, vp: VirtualPoint, pid: PIDGains | None = None, theta_des: float = 0.0, pid_state: PIDState | None = None
     ) -> None:
         """Settings of the stance hip torque: VP target, optional PID (gains, desired pitch, integral state)."""
         law = self.law
@@ -288,7 +294,7 @@ class Simulation:
         tm.release_foot(d)
         self.law.stance = False
         self.phase = Phase.ASCENT
-        self._psi_flight = tm.leg_state(d)[2]  # the leg keeps its take-off angle until the next apex
+        self._psi_flight = tm.leg_state(d).psi  # the leg keeps its take-off angle until the next apex
         tm.place_leg(d, self._psi_flight)
 
     def sample(self) -> tuple[float, ...]:
@@ -318,8 +324,8 @@ class Simulation:
         pid: PIDGains | None = None,
         theta_des: float = 0.0,
         record: bool = False,
-        pid_state=None,
-        on_sample=None,
+        pid_state: PIDState | None = None,
+        on_sample: SampleHook | None = None,
     ) -> StepResult:
         """Simulate from the current apex to the next one with a fixed TD angle and VP (and optional PID).
 
@@ -341,7 +347,7 @@ class Simulation:
         self.set_touchdown_angle(theta_td)
         self.set_hip_law(vp, pid, theta_des, pid_state)
         self._theta_integral = 0.0
-        res = StepResult(StepStatus.OK, "", start, None, theta_td, vp)
+        res = StepResult(Status.OK, "", start, None, theta_td, vp)
         rows: list[tuple] | None = [] if record else None
 
         def sample() -> None:
@@ -353,7 +359,7 @@ class Simulation:
 
         if self._foot_height() <= 0.0:
             res.status, res.reason = (
-                StepStatus.FELL,
+                Status.FELL,
                 "foot below ground at apex: apex too low for this touch-down angle",
             )
             return res
@@ -364,19 +370,22 @@ class Simulation:
         try:
             while True:
                 if self.time - t0 > cfg.max_step_time:
-                    res.status, res.reason = StepStatus.TIMEOUT, f"no apex within {cfg.max_step_time} s"
+                    res.status, res.reason = Status.TIMEOUT, f"no apex within {cfg.max_step_time} s"
                     break
                 _, event = self.advance()
                 t = self.time - t0
                 if event is not None:
-                    res.events.append((t, "takeoff" if event == "no_apex" else event))
+                    name = "takeoff" if event == "no_apex" else event
+                    res.events.append((t, name))
+                    if rows is not None:
+                        res.event_rows[name] = len(rows)  # the sample() below
                 if event == "touchdown":
                     res.t_td = t
                     res.td_foot_x = self.tmodel.anchor_position(self.data)[0]
                 elif event in ("takeoff", "no_apex"):
                     res.t_to = t
                     if event == "no_apex":
-                        res.status, res.reason = StepStatus.NO_APEX, "no apex after take-off (vertical speed <= 0)"
+                        res.status, res.reason = Status.NO_APEX, "no apex after take-off (vertical speed <= 0)"
                         sample()
                         break
                 elif event == "apex":
@@ -386,7 +395,7 @@ class Simulation:
                     break
                 sample()
                 n_steps += 1
-                if event is not None or n_steps % 8 == 0:  # a fall takes far longer than 8 physics steps
+                if event is not None or n_steps % HEALTH_CHECK_EVERY == 0:
                     failure = self._check_alive()
                     if failure is not None:
                         res.status, res.reason = failure

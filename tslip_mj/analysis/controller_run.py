@@ -1,0 +1,126 @@
+"""The paper's two-phase controller run on the MuJoCo simulation until the gait settles (or fails).
+
+VP + PID with the extended Raibert law until the apex state settles, then PID off and per-step VP-angle
+adaptation until it settles again (Sec. III of the paper; the decisions are `controllers.PaperController`'s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ..controllers.state import ApexState
+from ..controllers.supervisor import ControlPhase, PaperController, PaperControllerParams
+from ..core.params import SimConfig, TSLIPParams
+from ..core.sim import SampleHook, Simulation, StepResult
+from ..core.status import Status
+from .gait import Gait, initial_guess
+from .metrics import estimate_vp
+from .orbit import ReturnMap, finish_gait, solve_orbit
+
+StepHook = Callable[[dict[str, float]], None]
+"""Called with each step's history entry (step, phase, apex state, angles) as the controller runs."""
+
+
+def vp_angle_from_step(step: StepResult, params: TSLIPParams, r_vp: float) -> float | None:
+    """The VP angle at which the recorded stance's GRF lines met, for the radius r_vp (trunk frame above the CoM,
+    using the step's mean pitch; world frame below)."""
+    if r_vp == 0.0 or step.series is None:
+        return None
+    x, y = estimate_vp(step.series, params, "com")
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return None
+    phi = math.atan2(-x / r_vp, y / r_vp)  # V - C = r_vp * (-sin phi, cos phi)
+    return phi - step.mean_theta if r_vp > 0 else phi
+
+
+def run_controller(
+    params: TSLIPParams,
+    speed: float,
+    r_vp: float,
+    theta_des: float = math.radians(-10.0),
+    config: SimConfig | None = None,
+    controller: PaperControllerParams | None = None,
+    start: tuple[ApexState, float, float] | None = None,
+    on_sample: SampleHook | None = None,
+    on_step: StepHook | None = None,
+) -> Gait:
+    """Run the paper's two-phase controller from a start apex until it settles (or fails).
+
+    Without `controller`, the per-step gains are chosen for this condition (as the paper tunes them): the
+    periodic orbit is solved first and the gains of a small grid that minimise the closed-loop spectral radius
+    of its linearised return map are used. Without `start`, the run starts from the gait of the same speed with
+    the VP at the CoM (trunk upright at the desired lean, not rotating), so the controller has to find this VP's
+    gait itself; if that gait does not exist, from the generic initial guess.
+
+    Args:
+        on_sample: handed every sample of every step (a side channel: e.g. `RerunLogger.on_sample`).
+        on_step: handed each step's history entry as soon as the step ends (progress display).
+    """
+    gait = Gait(Status.NOT_CONVERGED, "", params, speed, r_vp, theta_des, "controller")
+    ctrl = controller
+    evaluations = 0
+    if ctrl is None:
+        ctrl = PaperControllerParams(speed=speed, r_vp=r_vp, theta_des=theta_des)
+        orbit = solve_orbit(params, speed, r_vp, theta_des, config)
+        evaluations += orbit.map_evaluations
+        if orbit.ok and orbit.controller is not None:
+            ctrl = orbit.controller  # its closed-loop spectral radius is the gait's floquet_abs_max
+    gait.controller = ctrl
+    if start is None:
+        neutral = solve_orbit(params, speed, 0.0, theta_des, config) if r_vp != 0.0 else None
+        if neutral is not None:
+            evaluations += neutral.map_evaluations
+        if neutral is not None and neutral.ok:
+            start = (neutral.apex, neutral.theta_td, 0.0)
+        else:
+            a0, td0 = initial_guess(speed, theta_des)
+            start = (a0, td0, 0.0)
+    gait.map_evaluations = evaluations
+    apex, td0, vp0 = start
+    pc = PaperController(ctrl, td0, vp0)
+    sim = Simulation(params, config)
+    sim.reset(apex, pc.theta_td)
+    pc.on_apex(apex, None)
+    n = 0
+    while pc.phase is not ControlPhase.CONVERGED:
+        if pc.out_of_steps:
+            gait.reason = f"not converged in {pc.steps_in_phase} steps of phase {pc.phase.value}"
+            return gait
+        record = pc.about_to_switch or on_sample is not None
+        res = sim.run_step(
+            pc.theta_td, pc.vp, pc.pid, theta_des, pid_state=pc.pid_state, record=record, on_sample=on_sample
+        )
+        n += 1
+        gait.controller_steps = n
+        if not res.ok:
+            gait.status, gait.reason = res.status, f"step {n}: {res.reason}"
+            return gait
+        estimate = vp_angle_from_step(res, params, r_vp) if pc.about_to_switch else None
+        pc.on_apex(res.end, res.mean_theta, estimate)
+        entry = {
+            "step": n,
+            "phase": pc.phase.value,
+            "y": res.end.y,
+            "x_dot": res.end.x_dot,
+            "theta_deg": math.degrees(res.end.theta),
+            "theta_dot_deg_s": math.degrees(res.end.theta_dot),
+            "theta_td_deg": math.degrees(pc.theta_td),
+            "theta_vp_deg": math.degrees(pc.vp.theta_vp),
+        }
+        gait.history.append(entry)
+        if on_step is not None:
+            on_step(entry)
+        apex = res.end
+    gait.status = Status.OK
+    # A run that stops after the VP+PID phase (max_steps_adapt = 0) is the VP+PID gait: record it with the PID.
+    pid = ctrl.pid if ctrl.max_steps_adapt == 0 else None
+    if pid is not None and ctrl.pid.ki != 0.0:
+        gait.reason = "recorded step holds the PID integral at zero"
+    pmap = ReturnMap(params, r_vp, config, pid=pid, theta_des=theta_des)
+    z = np.array([apex.y, apex.x_dot, apex.theta, apex.theta_dot, pc.theta_td, pc.vp.theta_vp])
+    finished = finish_gait(gait, pmap, z, ctrl)
+    finished.map_evaluations = evaluations + pmap.evaluations
+    return finished

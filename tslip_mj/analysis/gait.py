@@ -1,0 +1,60 @@
+"""A steady gait (or the reason there is none), and the generic start both gait searches use.
+
+`solve_orbit` (`tslip_mj.analysis.orbit`) and `run_controller` (`tslip_mj.analysis.controller_run`) both give a
+`Gait`: status and reason, the periodic apex state, the touch-down and VP angles, the Floquet multipliers of
+the closed-loop return map, the recorded steady step and its metrics. A condition with no gait is a `Gait` with a
+failure status and a reason; no exception escapes for a physical failure.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..controllers.state import ApexState
+from ..controllers.supervisor import PaperControllerParams
+from ..core.params import TSLIPParams
+from ..core.sim import StepResult
+from ..core.status import Status
+
+
+@dataclass
+class Gait:
+    """A steady gait (or the reason there is none)."""
+
+    status: Status
+    reason: str
+    params: TSLIPParams
+    speed: float
+    r_vp: float
+    theta_des: float
+    method: str
+    apex: ApexState | None = None
+    theta_td: float = math.nan
+    theta_vp: float = math.nan
+    floquet: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
+    floquet_open_loop: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
+    step: StepResult | None = None
+    metrics: dict[str, float] = field(default_factory=dict)
+    map_evaluations: int = 0  # apex-to-apex steps simulated by the return-map solver (Newton and Jacobians)
+    controller_steps: int = 0  # steps the paper's controller ran (method "controller"; 0 for "orbit")
+    residual: float = math.nan
+    controller: PaperControllerParams | None = None  # gains used (controller method)
+    jacobian: np.ndarray | None = None  # d(y', xdot', theta', theta_dot', mean theta)/d(state, theta_td, theta_vp)
+    history: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.status is Status.OK
+
+    @property
+    def floquet_abs_max(self) -> float:
+        return float(np.max(np.abs(self.floquet))) if self.floquet.size else math.nan
+
+
+def initial_guess(speed: float, theta_des: float) -> tuple[ApexState, float]:
+    """A start for either method: apex height and touch-down angle interpolated over speed."""
+    theta_td = math.radians(np.interp(speed, [3.0, 4.0, 7.0, 10.0], [70.0, 68.5, 65.0, 62.0]))
+    return ApexState(y=1.06, x_dot=speed, theta=theta_des, theta_dot=0.0), theta_td

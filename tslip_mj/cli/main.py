@@ -1,0 +1,37 @@
+"""`tslip` command line: run one gait, the paper study, figures, report, viewer, benchmark, damping tuning.
+
+Exit codes: 0 success (a steady gait for `run`), 1 no gait / a failed job, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import bench, export_model, outputs, run, study, tune
+from .common import InputError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tslip", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run.add_parser(sub)
+    study.add_parser(sub)
+    outputs.add_parsers(sub)
+    bench.add_parser(sub)
+    tune.add_parser(sub)
+    export_model.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (InputError, ValueError) as e:
+        print(f"tslip {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"tslip {args.command}: interrupted", file=sys.stderr)
+        return 130

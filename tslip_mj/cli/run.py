@@ -1,0 +1,124 @@
+"""`tslip run`: the steady gait of one condition, as a table or one JSON object; `--out` saves it."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import sys
+from pathlib import Path
+
+from .. import fileio
+from ..analysis.controller_run import run_controller
+from ..analysis.damping import default_damping
+from ..analysis.metrics import UNITS
+from ..analysis.orbit import solve_orbit
+from ..analysis.records import gait_record, save_series
+from ..core.params import DAMPING_LAWS, TSLIPParams
+from .common import InputError, finite_float
+from .rerun_args import add_rerun_arguments, logger_from_args
+
+
+def add_gait_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--speed", type=finite_float("--speed"), required=True, help="target apex speed, m/s")
+    p.add_argument("--r-vp", type=finite_float("--r-vp"), required=True, help="VP radius, m (< 0: below CoM)")
+    p.add_argument("--c", type=finite_float("--c"), default=None, help="damping coefficient (default per speed)")
+    p.add_argument("--damping", choices=DAMPING_LAWS, default="bilinear")
+    p.add_argument("--lean-deg", type=finite_float("--lean-deg"), default=10.0, help="desired forward lean, deg")
+    p.add_argument("--method", choices=("orbit", "controller"), default="orbit")
+
+
+def add_parser(sub) -> None:
+    run = sub.add_parser("run", help="find the steady gait of one condition and print its metrics")
+    add_gait_arguments(run)
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.add_argument("--out", default=None, help="folder for result.json and the steady step's series")
+    add_rerun_arguments(run)
+    run.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    if not 0.0 < args.speed <= 20.0:
+        raise InputError(f"--speed = {args.speed} m/s is out of range: allowed (0, 20] m/s")
+    if abs(args.r_vp) > 2.0:
+        raise InputError(f"--r-vp = {args.r_vp} m is out of range: allowed [-2, 2] m")
+    if not -60.0 <= args.lean_deg <= 60.0:
+        raise InputError(f"--lean-deg = {args.lean_deg} deg is out of range: allowed [-60, 60] deg")
+    c = args.c if args.c is not None else default_damping(args.speed, args.damping)
+    params = TSLIPParams(c=c, damping=args.damping)
+    theta_des = -math.radians(args.lean_deg)
+    logger = None
+    if args.rerun or args.rrd or args.rerun_serve:
+        # with --method controller, the controller's transient is logged step by step beside the steady gait
+        prefixes = ("transient/", "") if args.method == "controller" else ("",)
+        logger = logger_from_args(args, prefixes=prefixes)
+    try:
+        if args.method == "orbit":
+            gait = solve_orbit(params, args.speed, args.r_vp, theta_des)
+        else:
+            on_sample = logger.on_sample if logger is not None else None
+            with controller_progress() as on_step:
+                gait = run_controller(params, args.speed, args.r_vp, theta_des, on_sample=on_sample, on_step=on_step)
+        if logger is not None:
+            logger.log_gait(gait)  # a failed gait logs its reason and history
+    finally:
+        if logger is not None:
+            logger.close()
+    rec = gait_record(gait)
+    if args.out:
+        out = Path(args.out)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise InputError(f"--out {out}: cannot create the folder ({e.strerror})") from None
+        fileio.write_json(out / "result.json", rec)
+        if gait.ok:
+            save_series(out / "steady_step.npz", gait)
+    if args.json:
+        print(json.dumps(rec, indent=2))
+    else:
+        print(format_record(rec))
+    return 0 if gait.ok else 1
+
+
+@contextlib.contextmanager
+def controller_progress(stream=None):
+    """A progress line on stderr for a controller run: steps, phase and apex speed as it goes."""
+    from tqdm import tqdm
+
+    bar = tqdm(desc="controller", unit=" steps", file=stream or sys.stderr, bar_format="{desc}: {n} steps {postfix}")
+
+    def on_step(entry: dict) -> None:
+        bar.set_postfix_str(f"phase {entry['phase']}, apex speed {entry['x_dot']:.4f} m/s", refresh=False)
+        bar.update(1)
+
+    try:
+        yield on_step
+    finally:
+        bar.close()
+
+
+def format_record(rec: dict) -> str:
+    """A readable table of one condition, with units."""
+    p = rec["params"]
+    unit_c = "N s/m^2" if p["damping"] == "bilinear" else "N s/m"
+    lines = [
+        f"speed {p['speed']:g} m/s, r_vp {p['r_vp']:+g} m, lean {p['lean_deg']:g} deg forward, "
+        f"{p['damping']} damping c = {p['c']:g} {unit_c}",
+        f"status: {rec['status']}" + (f" ({rec['reason']})" if rec["reason"] else ""),
+    ]
+    if rec["status"] == "ok":
+        a = rec["apex"]
+        lines.append(
+            f"apex: y {a['y']:.4f} m, x_dot {a['x_dot']:.4f} m/s, theta {a['theta_deg']:.3f} deg, "
+            f"theta_dot {a['theta_dot_deg_s']:.3f} deg/s"
+        )
+        lines.append(
+            f"touch-down angle {rec['theta_td_deg']:.3f} deg, VP angle {rec['theta_vp_deg']:.3f} deg, "
+            f"max |Floquet multiplier| {rec['floquet_abs_max']:.4f}"
+        )
+        lines.append(f"{'metric':<28}{'value':>14}  unit")
+        for k, v in rec["metrics"].items():
+            lines.append(f"{k:<28}{'-' if v is None else format(v, '.5g'):>14}  {UNITS.get(k, '')}")
+    return "\n".join(lines)

@@ -1,0 +1,200 @@
+"""The study's driver: damping tuned per speed, then the periodic gait of every (speed, r_VP) condition.
+
+Execution: one task per speed tunes c; then, per speed and per sign of r_VP, one task walks the radii
+outwards from the r_VP = 0 orbit and writes every condition as soon as it is solved (`tslip_mj.study.tasks`).
+Tasks run on a `concurrent.futures` executor: a local process pool by default, or a Dask cluster's executor,
+through the same code. Tasks write their results into the study folder themselves, so Dask workers must see that
+folder (one machine, or a shared file system). A rerun with the same inputs reuses every finished condition and
+recomputes none; a folder holding a study with other inputs is refused. The table is rebuilt from the condition
+folders at the end (`tslip_mj.study.storage`).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import sys
+import time
+from pathlib import Path
+
+from .. import fileio
+from ..core.status import Status
+from . import storage
+from .spec import StudySpec, provenance
+from .tasks import EXTRAS, EXTRAS_SPEED, chain_task, extras_task, tune_task
+
+PROGRESS_PERIOD = 1.0  # s between progress refreshes
+
+
+class Progress:
+    """A progress bar on stderr (tqdm): conditions done and without a gait, elapsed time and time left.
+
+    The time left is computed from the finished work (the damping tunings and the conditions: a tuning costs
+    about what one condition costs) over the elapsed time, so it does not swing with single results.
+    """
+
+    def __init__(self, n_tunes: int, n_conditions: int, stream=sys.stderr, enabled: bool = True) -> None:
+        from tqdm import tqdm
+
+        self.n_tunes, self.n_conditions = n_tunes, n_conditions
+        self.t0 = time.monotonic()
+        fmt = "{desc} {bar} {n_fmt}/{total_fmt} conditions [{elapsed}{postfix}]"
+        self.bar = tqdm(total=n_conditions, file=stream, bar_format=fmt, disable=not enabled, desc="tslip study")
+        self.update(0, 0, 0)
+
+    def update(self, tuned: int, done: int, failed: int) -> None:
+        work_total = self.n_tunes + self.n_conditions
+        work_done = tuned + done
+        elapsed = time.monotonic() - self.t0
+        if work_done > 0 and work_done < work_total:
+            left = f", ~{elapsed / work_done * (work_total - work_done):.0f} s left"
+        else:
+            left = ""
+        self.bar.n = done
+        stage = f"tuning damping {tuned}/{self.n_tunes}" if tuned < self.n_tunes else "tuned"
+        self.bar.set_postfix_str(f"{stage}, {failed} without gait{left}", refresh=False)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def check_manifest(root: Path, spec: StudySpec) -> None:
+    """Refuse a folder that holds a study with other inputs; write (or rewrite) this study's manifest."""
+    path = root / storage.MANIFEST_FILE
+    mine = {"inputs": spec.inputs(), "inputs_hash": spec.inputs_hash()}
+    old = storage.read_json(path)
+    if old is not None and old.get("inputs_hash") != mine["inputs_hash"]:
+        diff = _diff(old.get("inputs", {}), mine["inputs"])
+        raise ValueError(
+            f"{root} holds a study with other inputs ({'; '.join(diff[:6])}); "
+            "choose another --out folder or delete this one"
+        )
+    grid = {"speeds": list(spec.speeds), "r_vp": list(spec.r_vp)}
+    fileio.write_json(path, mine | {"grid": grid})
+
+
+def _diff(a, b, prefix: str = "") -> list[str]:
+    out = []
+    for k in sorted(set(a) | set(b)):
+        x, y = a.get(k), b.get(k)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += _diff(x, y, f"{prefix}{k}.")
+        elif x != y:
+            out.append(f"{prefix}{k}: {x!r} -> {y!r}")
+    return out
+
+
+def make_executor(workers: int | None = None, scheduler: str | None = None):
+    """A concurrent.futures executor: local processes, or a Dask cluster's executor; and the Dask client."""
+    if scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ValueError("--scheduler needs dask.distributed: pip install 'tslip-mj[dask]'") from None
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as e:
+            raise ValueError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({e})") from None
+        return client.get_executor(pure=False), client
+    import multiprocessing as mp
+
+    n = workers or os.cpu_count() or 1
+    return cf.ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")), None
+
+
+def missing_record(spec: StudySpec, v: float, r: float) -> dict:
+    """The record of a condition that has no result (its task failed): status 'error', never a silent gap."""
+    return {
+        "condition_id": storage.condition_id(v, r),
+        "status": Status.ERROR,
+        "reason": "no result was written for this condition (its task raised; see the study log)",
+        "params": {**{k: getattr(spec.params, k) for k in ("m", "J", "k", "l0", "r_hc")}, "c": None}
+        | {"damping": spec.damping, "r_vp": r, "speed": v, "lean_deg": spec.lean_deg},
+        "theta_td_deg": None,
+        "theta_vp_deg": None,
+        "apex": {"y": None, "x_dot": None, "theta_deg": None, "theta_dot_deg_s": None},
+        "floquet_abs_max": None,
+        "metrics": {},
+        "provenance": provenance(spec.config),
+    }
+
+
+def grid_records(root: Path, spec: StudySpec) -> list[dict]:
+    """The record of every condition of the grid, sorted by speed then r_VP (missing ones as errors)."""
+    h = spec.inputs_hash()
+    out = []
+    for v in sorted(spec.speeds):
+        for r in sorted(spec.r_vp):
+            rec = storage.read_result(root, storage.condition_id(v, r), h)
+            out.append(rec if rec is not None else missing_record(spec, v, r))
+    return out
+
+
+def run_study(
+    spec: StudySpec,
+    out: Path,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    executor: cf.Executor | None = None,
+    progress: bool = True,
+    extras: bool = True,
+) -> Path:
+    """Run (or resume) a study into `out`; return the path of results.csv."""
+    out = Path(out)
+    try:
+        for sub in (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR):
+            (out / sub).mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--out {out}: cannot create the folder ({e.strerror})") from None
+    check_manifest(out, spec)
+    own = executor is None
+    client = None
+    if own:
+        executor, client = make_executor(workers, scheduler)
+    h = spec.inputs_hash()
+    cids = [storage.condition_id(v, r) for v in spec.speeds for r in spec.r_vp]
+    bar = Progress(len(spec.speeds), len(cids), enabled=progress)
+    tuned = 0
+
+    def refresh() -> None:
+        recs = [storage.read_result(out, cid, h) for cid in cids]
+        done = [r for r in recs if r is not None]
+        bar.update(tuned, len(done), sum(r["status"] != Status.OK for r in done))
+
+    errors: list[str] = []
+    extras_speed = min(spec.speeds, key=lambda v: abs(v - EXTRAS_SPEED)) if extras else None
+    try:
+        pending = {executor.submit(tune_task, spec, v, str(out)): ("tune", v) for v in spec.speeds}
+        while pending:
+            finished, _ = cf.wait(pending, timeout=PROGRESS_PERIOD, return_when=cf.FIRST_COMPLETED)
+            for fut in finished:
+                kind, v = pending.pop(fut)
+                try:
+                    res = fut.result()
+                except Exception as e:  # a task that raised: the study goes on, the rows say 'error'
+                    errors.append(f"{kind} task at {v:g} m/s raised {type(e).__name__}: {e}")
+                    continue
+                if kind != "tune":
+                    continue
+                tuned += 1
+                if v == extras_speed:
+                    for name, r in EXTRAS:
+                        pending[executor.submit(extras_task, spec, name, v, r, res["c"], str(out))] = ("extra", v)
+                for sign in (1.0, -1.0):
+                    radii = sorted((r for r in spec.r_vp if r * sign > 0), key=abs)
+                    if radii:
+                        f2 = executor.submit(chain_task, spec, v, res["c"], res.get("orbit0"), radii, str(out))
+                        pending[f2] = ("chain", v)
+            refresh()
+    finally:
+        bar.close()
+        if own:
+            if client is not None:  # dask's executor has no cancel_futures
+                executor.shutdown(wait=True)
+                client.close()
+            else:
+                executor.shutdown(wait=True, cancel_futures=True)
+    for e in errors:
+        print(f"tslip study: {e}", file=sys.stderr)
+    return storage.write_table(out / storage.TABLE_FILE, grid_records(out, spec))

@@ -1,0 +1,379 @@
+"""The study folder on disk: names, atomic writes, the typed results table, and the one condition reader.
+
+Layout of a study folder (every write atomic: a file or a condition folder appears complete or not at all):
+
+    study.json                      the study's inputs (morphology, damping law, lean, numerics, grid)
+    damping/v05.00.json             tuned c per speed and its r_VP = 0 orbit
+    conditions/v05.00_r-0.200/      result.json (the `tslip run --json` object + provenance) and
+                                    steady_step.npz (the steady step's time series)
+    extras/<name>_<id>/             comparison gaits of the figures, laid out like a condition
+    results.csv                     one row per condition, rebuilt from the condition folders
+
+A `tslip run --out` folder holds one condition (result.json, steady_step.npz) and reads the same way. The
+figures, the report and `tslip view` read through `SavedCondition` / `StudyData`; the runner writes through
+`write_condition` and `write_table`.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import fileio
+from ..analysis.metrics import EXTRA_KEYS, METRIC_KEYS
+from ..analysis.records import save_series
+from ..controllers.virtual_point import VirtualPoint
+from ..core.params import TSLIPParams
+from ..core.series import SERIES_FIELDS
+from ..core.status import Status
+
+MANIFEST_FILE = "study.json"
+TABLE_FILE = "results.csv"
+RESULT_FILE = "result.json"
+SERIES_FILE = "steady_step.npz"
+CONDITIONS_DIR = "conditions"
+EXTRAS_DIR = "extras"
+DAMPING_DIR = "damping"
+
+
+def condition_id(speed: float, r_vp: float) -> str:
+    return f"v{speed:05.2f}_r{r_vp:+.3f}"
+
+
+def damping_file(root: Path, speed: float) -> Path:
+    return Path(root) / DAMPING_DIR / f"v{speed:05.2f}.json"
+
+
+# --- reading a saved condition ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SavedStep:
+    """One recorded apex-to-apex step: its series (SERIES_FIELDS; from a file also the saved scalars such as
+    t_td, t_to, t_end, mean_theta), its VP and touch-down angle (rad)."""
+
+    series: dict[str, np.ndarray]
+    vp: VirtualPoint
+    theta_td: float
+
+    @classmethod
+    def from_result(cls, step) -> SavedStep:
+        """From a `StepResult` recorded with record=True."""
+        if step.series is None:
+            raise ValueError("the step was not recorded (run_step(record=True))")
+        return cls(step.series, step.vp, step.theta_td)
+
+    @classmethod
+    def from_npz(cls, path: Path) -> SavedStep:
+        """From a `steady_step.npz` (`tslip_mj.analysis.records.save_series`); ValueError naming the file."""
+        try:
+            with np.load(path) as z:
+                missing = [k for k in (*SERIES_FIELDS, "r_vp", "theta_vp", "theta_td") if k not in z.files]
+                if missing:
+                    raise ValueError(f"{path}: not a saved steady step (missing {', '.join(missing)})")
+                series = {k: np.asarray(z[k], dtype=np.float64) for k in z.files}
+                vp = VirtualPoint(float(z["r_vp"]), float(z["theta_vp"]))
+                theta_td = float(z["theta_td"])
+        except (OSError, EOFError) as e:
+            raise ValueError(f"{path}: cannot read the saved steady step ({e})") from None
+        return cls(series, vp, theta_td)
+
+
+@dataclass(frozen=True)
+class SavedCondition:
+    """One saved condition: its id (folder name), folder, JSON record and, with a steady gait, its step."""
+
+    condition_id: str
+    folder: Path
+    record: dict[str, Any]
+    step: SavedStep | None
+
+    @property
+    def series(self) -> dict[str, np.ndarray] | None:
+        return self.step.series if self.step is not None else None
+
+    @property
+    def ok(self) -> bool:
+        return self.record.get("status") == Status.OK and self.step is not None
+
+    @property
+    def speed(self) -> float:
+        return float(self.record["params"]["speed"])
+
+    @property
+    def r_vp(self) -> float:
+        return float(self.record["params"]["r_vp"])
+
+    @property
+    def params(self) -> TSLIPParams:
+        p = self.record.get("params", {})
+        try:
+            return TSLIPParams(
+                m=p["m"], J=p["J"], k=p["k"], l0=p["l0"], r_hc=p["r_hc"], c=p["c"] or 0.0, damping=p["damping"]
+            )
+        except KeyError as e:
+            raise ValueError(f"{self.folder / RESULT_FILE}: parameter {e} missing") from None
+
+    def why_not(self) -> str:
+        """Why this condition has nothing to draw ('' if it has)."""
+        if self.ok:
+            return ""
+        if self.record.get("status") != Status.OK:
+            reason = self.record.get("reason") or "no reason given"
+            return f"{self.condition_id}: {self.record.get('status')} ({reason})"
+        return f"{self.condition_id}: no {SERIES_FILE}"
+
+
+def read_record(folder: Path) -> dict[str, Any]:
+    """A condition's result.json; ValueError naming the file when it is missing or unreadable."""
+    path = Path(folder) / RESULT_FILE
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: cannot read the result ({e})") from None
+
+
+def load_condition(folder: Path) -> SavedCondition | None:
+    """A condition folder (result.json + optional steady_step.npz), or None if it has no result.json."""
+    folder = Path(folder)
+    if not (folder / RESULT_FILE).exists():
+        return None
+    rec = read_record(folder)
+    npz = folder / SERIES_FILE
+    step = SavedStep.from_npz(npz) if npz.exists() else None
+    return SavedCondition(rec.get("condition_id", folder.resolve().name), folder, rec, step)
+
+
+def read_json(path: Path) -> dict | None:
+    """A JSON object written by this package, or None if the file does not exist."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    return json.loads(path.read_text())
+
+
+def read_result(root: Path, cid: str, inputs_hash: str, folder: str = CONDITIONS_DIR) -> dict | None:
+    """The record of a finished condition computed with these inputs, or None (missing, or other inputs)."""
+    rec = read_json(Path(root) / folder / cid / RESULT_FILE)
+    return rec if rec is not None and rec.get("inputs_hash") == inputs_hash else None
+
+
+def write_condition(root: Path, cid: str, record: dict, gait=None, folder: str = CONDITIONS_DIR) -> Path:
+    """result.json (+ steady_step.npz when `gait` has a steady step) as one condition folder, swapped in atomically."""
+
+    def fill(tmp: Path) -> None:
+        if gait is not None and gait.ok and gait.step is not None:
+            save_series(tmp / SERIES_FILE, gait)
+        fileio.write_json(tmp / RESULT_FILE, record)
+
+    return fileio.replace_dir(Path(root) / folder / cid, fill)
+
+
+# --- the table -------------------------------------------------------------------------------------------------
+PARAM_COLUMNS = ("m", "J", "k", "l0", "r_hc", "c", "damping", "r_vp", "speed", "lean_deg")
+PROV_COLUMNS = ("package_version", "git_commit", "mujoco_version", "timestep", "integrator")
+GAIN_COLUMNS = ("k_vp", "k_xdot0", "k_xdot", "k_y")
+TABLE_COLUMNS = (
+    ("condition_id", "status", "reason")
+    + PARAM_COLUMNS
+    + ("theta_td_deg", "theta_vp_deg", "apex_y", "apex_x_dot", "apex_theta_deg", "apex_theta_dot_deg_s")
+    + ("floquet_abs_max", "floquet_open_loop_abs_max", "method", "map_evaluations", "controller_steps")
+    + GAIN_COLUMNS
+    + METRIC_KEYS
+    + EXTRA_KEYS
+    + ("trunk_theta_td_deg",)
+    + PROV_COLUMNS
+)
+
+
+def table_row(rec: dict) -> dict:
+    """The table's row of one condition record ('' marks no value)."""
+    row = {"condition_id": rec["condition_id"], "status": rec["status"], "reason": rec["reason"]}
+    row.update({k: rec["params"][k] for k in PARAM_COLUMNS})
+    row["theta_td_deg"], row["theta_vp_deg"] = rec["theta_td_deg"], rec["theta_vp_deg"]
+    for k in ("y", "x_dot", "theta_deg", "theta_dot_deg_s"):
+        row[f"apex_{k}"] = rec["apex"][k]
+    row["floquet_abs_max"] = rec["floquet_abs_max"]
+    row["floquet_open_loop_abs_max"] = rec.get("floquet_open_loop_abs_max")
+    row["method"] = rec.get("method")
+    row["map_evaluations"], row["controller_steps"] = rec.get("map_evaluations"), rec.get("controller_steps")
+    gains = rec.get("gains") or {}
+    for k in GAIN_COLUMNS:  # per-step gains of the stability analysis (Floquet)
+        row[k] = gains.get(k)
+    for k in METRIC_KEYS + EXTRA_KEYS + ("trunk_theta_td_deg",):
+        row[k] = rec["metrics"].get(k)
+    row.update({k: rec["provenance"][k] for k in PROV_COLUMNS})
+    return {k: ("" if v is None else v) for k, v in row.items()}
+
+
+def write_table(path: Path, records: Iterable[dict]) -> Path:
+    """results.csv from condition records, in the given order; floats exact (repr), '' marks no value."""
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=TABLE_COLUMNS)
+            w.writeheader()
+            for rec in records:
+                row = table_row(rec)
+                w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+
+    return fileio.write_atomic(Path(path), write)
+
+
+def read_table(path: Path) -> list[dict]:
+    """results.csv back as dicts of floats (numbers), strings, or None for empty cells."""
+    out = []
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            rec = {}
+            for k, v in row.items():
+                if v == "":
+                    rec[k] = None
+                else:
+                    try:
+                        rec[k] = float(v)
+                    except ValueError:
+                        rec[k] = v
+            out.append(rec)
+    return out
+
+
+# --- a study folder, read back ---------------------------------------------------------------------------------
+def _close(a, b, tol: float = 1e-9) -> bool:
+    return a is not None and b is not None and abs(float(a) - float(b)) < tol
+
+
+class StudyData:
+    """Read access to a study folder: the table rows, the grid's conditions and the comparison gaits."""
+
+    def __init__(self, root: Path) -> None:
+        root = Path(root)
+        if not root.is_dir():
+            raise ValueError(f"{root}: no such study folder")
+        table = root / TABLE_FILE
+        if not table.exists():
+            raise ValueError(f"{root}: not a study folder (no {TABLE_FILE}); run `tslip study --out {root}` first")
+        self.root = root
+        self.rows = read_table(table)
+        self._cache: dict[tuple[str, str], SavedCondition | None] = {}
+
+    @property
+    def speeds(self) -> list[float]:
+        return sorted({float(r["speed"]) for r in self.rows if r.get("speed") is not None})
+
+    @property
+    def radii(self) -> list[float]:
+        return sorted({float(r["r_vp"]) for r in self.rows if r.get("r_vp") is not None})
+
+    def nearest_speed(self, v: float) -> float | None:
+        return min(self.speeds, key=lambda s: abs(s - v)) if self.speeds else None
+
+    def nearest_radius(self, r: float) -> float | None:
+        return min(self.radii, key=lambda s: abs(s - r)) if self.radii else None
+
+    def row(self, speed: float, r_vp: float) -> dict | None:
+        for row in self.rows:
+            if _close(row.get("speed"), speed) and _close(row.get("r_vp"), r_vp):
+                return row
+        return None
+
+    def condition(self, cid: str, folder: str = CONDITIONS_DIR) -> SavedCondition | None:
+        key = (folder, cid)
+        if key not in self._cache:
+            self._cache[key] = load_condition(self.root / folder / cid)
+        return self._cache[key]
+
+    def grid_condition(self, speed: float, r_vp: float) -> SavedCondition | None:
+        row = self.row(speed, r_vp)
+        return None if row is None else self.condition(str(row["condition_id"]))
+
+    def extra(self, prefix: str) -> SavedCondition | None:
+        """The comparison gait in extras/ whose folder name starts with `prefix` (e.g. 'linear_')."""
+        folder = self.root / EXTRAS_DIR
+        if not folder.is_dir():
+            return None
+        names = sorted(p.name for p in folder.iterdir() if p.is_dir() and p.name.startswith(prefix))
+        return self.condition(names[0], EXTRAS_DIR) if names else None
+
+
+# --- choosing saved conditions (tslip view) -----------------------------------------------------------------------
+def find_conditions(results_dir: str | Path) -> dict[str, Path]:
+    """Condition id -> folder: a run folder (result.json) is one condition, a study has `conditions/<id>/`."""
+    d = Path(results_dir)
+    if not d.is_dir():
+        raise ValueError(f"{d}: no such folder")
+    if (d / RESULT_FILE).is_file():
+        return {d.resolve().name: d}
+    c = d / CONDITIONS_DIR
+    if c.is_dir():
+        found = {p.name: p for p in sorted(c.iterdir()) if (p / RESULT_FILE).is_file()}
+        if not found:
+            raise ValueError(f"{c}: no condition folders with a {RESULT_FILE}")
+        return found
+    raise ValueError(f"{d}: neither a run folder ({RESULT_FILE}) nor a study folder ({CONDITIONS_DIR}/)")
+
+
+def _parse_speed_rvp(text: str) -> tuple[float, float] | None:
+    for sep in (",", "/", ":"):
+        if sep in text:
+            a, _, b = text.partition(sep)
+            try:
+                return float(a), float(b)
+            except ValueError:
+                return None
+    return None
+
+
+def select_conditions(results_dir: str | Path, selectors: Sequence[str] | None) -> list[tuple[str, Path]]:
+    """The conditions chosen by --condition: an id, SPEED,R_VP (also SPEED/R_VP), or 'all'."""
+    found = find_conditions(results_dir)
+    ids = list(found)
+    shown = ", ".join(ids[:6]) + (", ..." if len(ids) > 6 else "")
+    if not selectors:
+        if len(found) == 1:
+            return list(found.items())
+        raise ValueError(
+            f"{results_dir}: a study of {len(ids)} conditions: choose with --condition ID, SPEED,R_VP or all "
+            f"(ids: {shown})"
+        )
+    chosen: dict[str, Path] = {}
+    for sel in selectors:
+        if sel == "all":
+            chosen.update(found)
+            continue
+        if sel in found:
+            chosen[sel] = found[sel]
+            continue
+        sv = _parse_speed_rvp(sel)
+        if sv is None:
+            raise ValueError(f"--condition {sel}: no condition with that id in {results_dir} (ids: {shown})")
+        hits = []
+        for cid, folder in found.items():
+            p = read_record(folder).get("params", {})
+            if math.isclose(p.get("speed", math.nan), sv[0], abs_tol=1e-9) and math.isclose(
+                p.get("r_vp", math.nan), sv[1], abs_tol=1e-9
+            ):
+                hits.append(cid)
+        if not hits:
+            raise ValueError(
+                f"--condition {sel}: no condition with speed {sv[0]:g} m/s and r_vp {sv[1]:g} m in {results_dir}"
+            )
+        for cid in hits:
+            chosen[cid] = found[cid]
+    return list(chosen.items())
+
+
+def load_steady(condition_id: str, folder: Path) -> SavedCondition:
+    """A condition that has a steady step (for `tslip view`); ValueError naming the folder otherwise."""
+    cond = load_condition(folder)
+    if cond is None:
+        raise ValueError(f"{folder}: no {RESULT_FILE}")
+    if not cond.ok:
+        reason = f": {cond.record['reason']}" if cond.record.get("reason") else ""
+        raise ValueError(f"{folder}: no steady step to show (status {cond.record.get('status')}{reason})")
+    return SavedCondition(condition_id, cond.folder, cond.record, cond.step)
