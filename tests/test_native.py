@@ -139,7 +139,12 @@ def test_solve_orbit_is_bit_identical_to_the_python_law():
     b = solve_orbit(params, 5.0, -0.2, THETA_DES, config=SimConfig(native=True))
     assert a.ok and b.ok
     assert b.apex == a.apex
-    assert (b.theta_td, b.theta_vp, b.residual, b.map_evaluations) == (a.theta_td, a.theta_vp, a.residual, a.map_evaluations)
+    assert (b.theta_td, b.theta_vp, b.residual, b.map_evaluations) == (
+        a.theta_td,
+        a.theta_vp,
+        a.residual,
+        a.map_evaluations,
+    )
     np.testing.assert_array_equal(b.floquet, a.floquet)
     assert b.metrics == a.metrics
 
