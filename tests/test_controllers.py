@@ -32,7 +32,7 @@ def _state(rng) -> StanceState:
 
 @pytest.mark.parametrize("r_vp", [-0.6, -0.2, 0.0, 0.2, 0.6])
 def test_vp_torque_points_the_grf_at_the_vp(r_vp):
-    """GRF = F_a e + (tau/l) e_perp must be parallel to V - F (model-spec.md)."""
+    """GRF = F_a e + (tau/l) e_perp must be parallel to V - F (docs/conventions.md)."""
     rng = np.random.default_rng(1)
     vp = VirtualPoint(r_vp, 0.1)
     for _ in range(50):
@@ -109,8 +109,15 @@ def test_supervisor_switches_phase_when_settled():
     assert pc.phase.value == "converged"
 
 
-def test_controllers_do_not_import_mujoco():
+def test_controllers_do_not_import_mujoco(tmp_path):
+    """The controllers (and the package top) import neither MuJoCo nor Gymnasium nor numba."""
     import subprocess
 
-    code = "import sys, controllers; sys.exit('mujoco' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+    code = (
+        "import sys, tslip_mj, tslip_mj.controllers\n"
+        "heavy = [m for m in ('mujoco', 'gymnasium', 'numba') if m in sys.modules]\n"
+        "print(', '.join(heavy))\n"
+        "sys.exit(1 if heavy else 0)"
+    )
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
+    assert p.returncode == 0, f"imported: {p.stdout} {p.stderr}"

@@ -80,7 +80,7 @@ def test_ids_are_registered_with_their_time_limits() -> None:
     ep.load()()  # idempotent: no "Overriding environment" re-registration
 
 
-def test_module_prefixed_id_works_in_a_fresh_interpreter() -> None:
+def test_module_prefixed_id_works_in_a_fresh_interpreter(tmp_path: Path) -> None:
     """Gymnasium 1.x does not read entry points: `module:id` imports the package, which registers the ids."""
     code = (
         "import gymnasium as gym\n"
@@ -88,7 +88,9 @@ def test_module_prefixed_id_works_in_a_fresh_interpreter() -> None:
         "env = gym.make('tslip_mj.envs:tslip_mj/TSLIPStep-v0', sim_config=SimConfig(timestep=1e-3))\n"
         "print(env.spec.max_episode_steps, env.reset(seed=0)[0].shape)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120, cwd=tmp_path
+    )
     assert out.stdout.split() == ["100", "(9,)"]
 
 

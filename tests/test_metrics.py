@@ -1,4 +1,4 @@
-"""The per-step metrics on a hand-made step whose answers are known in closed form (model-spec.md)."""
+"""The per-step metrics on a hand-made step whose answers are known in closed form (docs/conventions.md)."""
 
 import math
 

@@ -87,7 +87,7 @@ def test_every_element_is_named() -> None:
 # --- invariants of one stance -----------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", list(CONDITIONS))
 def test_energy_bookkeeping_per_stance(runs, name: str) -> None:
-    """d/dt E = P_hip + P_damper (model-spec.md): E(t) - E(TD) equals the integrated power at every stance sample
+    """d/dt E = P_hip + P_damper (docs/conventions.md): E(t) - E(TD) equals the integrated power at every stance sample
     (not only at take-off, where a wrong but conservative spring would cancel)."""
     _, step = runs[name]
     s, st = step.series, stance_slice(step)

@@ -10,10 +10,12 @@ from pathlib import Path
 import pytest
 
 from tslip_mj import StudySpec, read_table, run_study
+from tslip_mj.cli import main
 from tslip_mj.core.params import TSLIPParams
 
 SPEC = StudySpec(speeds=(5.0,), r_vp=(-0.2, 0.0, 0.2))
-CLI = [sys.executable, "-m", "tslip_mj.cli", "study", "--speeds", "5", "--r-vp=-0.2,0,0.2", "--no-figures"]
+TSLIP = str(Path(sys.executable).parent / "tslip")  # the installed console script
+CLI = [TSLIP, "study", "--speeds", "5", "--r-vp=-0.2,0,0.2", "--no-figures"]
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +46,7 @@ def test_rerun_recomputes_nothing(reference):
 
 def test_resume_after_kill_gives_the_same_table(reference, tmp_path):
     out = tmp_path / "killed"
-    proc = subprocess.Popen([*CLI, "--out", str(out)], start_new_session=True, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen([*CLI, "--out", str(out)], start_new_session=True, stderr=subprocess.DEVNULL, cwd=tmp_path)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list((out / "conditions").glob("v*/result.json")):
         time.sleep(0.05)
@@ -52,7 +54,7 @@ def test_resume_after_kill_gives_the_same_table(reference, tmp_path):
     proc.wait()
     survivors = {p.parent.name: p.stat().st_mtime_ns for p in (out / "conditions").glob("v*/result.json")}
     assert 1 <= len(survivors) < 3, "the kill should land mid-study"
-    p = subprocess.run([*CLI, "--out", str(out)], capture_output=True, text=True, timeout=300)
+    p = subprocess.run([*CLI, "--out", str(out)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     for name, mtime in survivors.items():
         assert (out / "conditions" / name / "result.json").stat().st_mtime_ns == mtime  # reused, not redone
@@ -82,15 +84,13 @@ def test_other_inputs_in_the_same_folder_are_refused(reference):
         (["--grid", "/nonexistent.toml"], "--grid /nonexistent.toml: no such file"),
     ],
 )
-def test_bad_grid_input(args, message, tmp_path):
-    p = subprocess.run(
-        [sys.executable, "-m", "tslip_mj.cli", "study", "--out", str(tmp_path), *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert p.returncode == 2
-    assert message in p.stderr
+def test_bad_grid_input(args, message, tmp_path, capsys):
+    try:
+        code = main(["study", "--out", str(tmp_path), *args])
+    except SystemExit as e:  # argparse's own errors
+        code = e.code
+    assert code == 2
+    assert message in capsys.readouterr().err
 
 
 def test_toml_grid(tmp_path):

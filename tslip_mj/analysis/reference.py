@@ -454,7 +454,7 @@ def _extremum(f, t0: float, t1: float, sign: float, n: int = 801) -> tuple[float
 
 
 def reference_metrics(ref: ReferenceStep) -> dict[str, float]:
-    """The keys of `tslip_mj.metrics.step_metrics` (no VP estimate) for an exact step, from its events,
+    """The keys of `tslip_mj.analysis.metrics.step_metrics` (no VP estimate) for an exact step, from its events,
     work states and located extrema."""
     if not ref.ok:
         raise ValueError("reference_metrics needs a completed step (status ok)")

@@ -3,7 +3,7 @@
 MuJoCo holds one `mjcb_control` and one `mjcb_passive` for the whole process, and calls them inside every
 `mj_step`/`mj_forward` of every model. Two routes keep several simulations in one process independent:
 
-- native (`tslip_mj.native`): compiled callbacks that find each data's law in its own `mjData.userdata`;
+- native (`tslip_mj.core.native`): compiled callbacks that find each data's law in its own `mjData.userdata`;
   no Python runs inside `mj_step`. A data without the law's tag is left untouched.
 - Python: dispatchers keyed by the MjData object run `law.control(data)` / `law.passive(data)`. A callback
   that some other code installed before is kept and still called for the MjData this module does not know.

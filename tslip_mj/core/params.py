@@ -72,7 +72,7 @@ class SimConfig:
     tau_max: float = 5000.0  # N m, saturation of the hip torque (guards the VP law's singularity)
     event_tol: float = 1e-10  # s, width of the bracket that locates touch-down, take-off and apex
     max_step_time: float = 3.0  # s, an apex-to-apex step longer than this is reported as a failure
-    native: bool = True  # run the stance law as compiled callbacks (tslip_mj.native) when available
+    native: bool = True  # run the stance law as compiled callbacks (tslip_mj.core.native) when available
 
     def __post_init__(self) -> None:
         check_range("timestep", self.timestep, 1e-6, 1e-2, "s")

@@ -1,6 +1,6 @@
 """Names of the per-physics-step samples of a recorded step (`StepResult.series`, `steady_step.npz`).
 
-Kept apart from `tslip_mj.sim` so that modules without MuJoCo (the exact reference) share the same names.
+Kept apart from `tslip_mj.core.sim` so that modules without MuJoCo (the exact reference) share the same names.
 """
 
 SERIES_FIELDS = (

@@ -1,6 +1,6 @@
 """What both environments share: argument checks, the simulation, the start apex, the GRF and the frames.
 
-The environments run `tslip_mj.sim.Simulation`, i.e. the study's MJCF, leg damper, foot pin and located
+The environments run `tslip_mj.core.sim.Simulation`, i.e. the study's MJCF, leg damper, foot pin and located
 touch-down / take-off / apex events; nothing here changes the physics.
 """
 
@@ -68,7 +68,7 @@ def check_sim_config(sim_config: SimConfig | None) -> SimConfig:
     if sim_config is None:
         return SimConfig()
     if not isinstance(sim_config, SimConfig):
-        raise ValueError(f"sim_config = {sim_config!r} must be a tslip_mj.params.SimConfig or None")
+        raise ValueError(f"sim_config = {sim_config!r} must be a tslip_mj.SimConfig or None")
     return sim_config
 
 

@@ -30,7 +30,7 @@ class TSLIPHipEnv(TSLIPEnvBase):
 
     ## Description
     A rigid trunk (Table I: 80 kg, 5 kg m^2) on a massless spring leg (18 kN/m, l0 = 1 m) with the study's
-    bilinear (or linear) leg damper, simulated by `tslip_mj.sim.Simulation` with located touch-down, take-off and
+    bilinear (or linear) leg damper, simulated by `tslip_mj.core.sim.Simulation` with located touch-down, take-off and
     apex events. The policy sets the hip torque between trunk and leg (`StanceLaw.tau_external`: it replaces the
     study's VP + PID torque, and runs in the native stance law like every other simulation); it acts only in
     stance (in flight the massless leg carries no torque). The touch-down angle is chosen at every apex by the
@@ -70,7 +70,7 @@ class TSLIPHipEnv(TSLIPEnvBase):
     - ``reward_survive`` = healthy_reward while healthy
 
     ## Starting State
-    The study's start apex for the target speed (`tslip_mj.gait.initial_guess`: height 1.06 m, pitch theta_des,
+    The study's start apex for the target speed (`tslip_mj.analysis.gait.initial_guess`: height 1.06 m, pitch theta_des,
     speed target_speed) plus uniform noise of half-width ``reset_noise_scale`` on height (m), speed (m/s), pitch
     (rad) and pitch rate (rad/s); the Raibert law takes its first decision at this apex, as `run_controller` does.
 

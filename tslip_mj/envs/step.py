@@ -40,7 +40,7 @@ class TSLIPStepEnv(TSLIPEnvBase):
     """TSLIP running, one decision per step: touch-down angle, virtual point and PID weight, apex to apex.
 
     ## Description
-    Each `step` runs `tslip_mj.sim.Simulation.run_step` from one apex to the next, exactly as the study and
+    Each `step` runs `tslip_mj.core.sim.Simulation.run_step` from one apex to the next, exactly as the study and
     `tslip run` do: descending flight with the leg at the commanded touch-down angle, stance with the hip
     torque of the virtual-point law (plus the paper's PID stabiliser, weighted by the last action entry),
     ascending flight. The paper's controller is a policy of this env (`tslip_mj.envs.policies.PaperPolicy`).
@@ -59,7 +59,7 @@ class TSLIPStepEnv(TSLIPEnvBase):
     ## Observation Space
     ``Box(-inf, inf, (9,), float64)`` at the apex; with ``exclude_current_positions_from_observation=False``
     the apex x position (m) is prepended (10 entries). Names in `OBSERVATION_NAMES`. The whole last step
-    (`tslip_mj.sim.StepResult`, with its time series if ``record_series``) is `last_step`.
+    (`tslip_mj.core.sim.StepResult`, with its time series if ``record_series``) is `last_step`.
 
     | Num | Observation | Unit |
     |-----|-------------|------|
@@ -82,9 +82,9 @@ class TSLIPStepEnv(TSLIPEnvBase):
     - ``reward_survive`` = healthy_reward
 
     ## Starting State
-    The study's start apex (`tslip_mj.gait.initial_guess`) plus uniform noise of half-width
+    The study's start apex (`tslip_mj.analysis.gait.initial_guess`) plus uniform noise of half-width
     ``reset_noise_scale`` on height (m), speed (m/s), pitch (rad) and pitch rate (rad/s); with zero noise this
-    is the start of `tslip_mj.gait.run_controller`.
+    is the start of `tslip_mj.analysis.controller_run.run_controller`.
 
     ## Episode End
     Terminated when a step fails (`StepResult.status`: fell, no apex after take-off, diverged, timeout) or ends
