@@ -17,7 +17,7 @@ from .step import TSLIPStepEnv
 class PaperPolicy:
     """The paper's two-phase controller (`controllers.supervisor.PaperController`) as a `TSLIPStepEnv` policy.
 
-    It takes the decisions `tslip_mj.analysis.controller_run.run_controller` takes, from the same inputs: at the first apex of an
+    It takes the decisions `tslip_mj.run_controller` takes, from the same inputs: at the first apex of an
     episode it creates the controller with the observed touch-down angle and `theta_vp0`; at every later apex
     it passes the apex state, the step's mean pitch and, on the step that ends the VP + PID phase, the VP angle
     estimated from that step's GRF lines (`env.last_step`, so the env must record series). The action is the
