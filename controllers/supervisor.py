@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from .pid import PIDGains, PIDState
 from .raibert import RaibertGains, RaibertState
 from .state import ApexState
-from .validation import check_range
+from .validation import check_int, check_range
 from .virtual_point import VirtualPoint
 from .vp_adaptation import VPAdaptationState
 
@@ -47,9 +47,9 @@ class PaperControllerParams:
         check_range("theta_des", self.theta_des, -math.pi / 3, math.pi / 3, "rad")
         check_range("k_vp", self.k_vp, 0.0, 100.0)
         check_range("settle_tol", self.settle_tol, 1e-12, 1.0, low_open=True)
-        check_range("settle_steps", self.settle_steps, 1, 1000)
-        check_range("max_steps_pid", self.max_steps_pid, 1, 100_000)
-        check_range("max_steps_adapt", self.max_steps_adapt, 0, 100_000)
+        check_int("settle_steps", self.settle_steps, 1, 1000)
+        check_int("max_steps_pid", self.max_steps_pid, 1, 100_000)
+        check_int("max_steps_adapt", self.max_steps_adapt, 0, 100_000)
 
     @property
     def steady_raibert(self) -> RaibertGains:

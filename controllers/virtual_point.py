@@ -29,10 +29,9 @@ class VirtualPoint:
     theta_vp: float = 0.0
 
     def __post_init__(self) -> None:
-        check_range("r_vp", self.r_vp, -R_VP_LIMIT, R_VP_LIMIT, "m")
-        check_range("theta_vp", self.theta_vp, -math.pi, math.pi, "rad")
-        if self.r_vp == 0.0 and math.copysign(1.0, self.r_vp) < 0.0:
-            object.__setattr__(self, "r_vp", 0.0)  # -0.0 is the VP at the CoM, like +0.0
+        # stored as checked floats: -0.0 becomes 0.0, the VP at the CoM
+        object.__setattr__(self, "r_vp", check_range("r_vp", self.r_vp, -R_VP_LIMIT, R_VP_LIMIT, "m"))
+        object.__setattr__(self, "theta_vp", check_range("theta_vp", self.theta_vp, -math.pi, math.pi, "rad"))
 
     @property
     def frame(self) -> str:

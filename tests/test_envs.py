@@ -385,7 +385,7 @@ BAD_KWARGS = [
         "theta_td_range = (1.4, 1.0) rad must satisfy 0.523599 <= low <= high <= 1.5708 rad",
     ),
     (ENV_IDS, {"theta_td_range": 1.2}, "theta_td_range = 1.2 must be a pair (low, high) of numbers rad"),
-    (ENV_IDS, {"sim_config": "fast"}, "sim_config = 'fast' must be a tslip_mj.params.SimConfig or None"),
+    (ENV_IDS, {"sim_config": "fast"}, "sim_config = 'fast' must be a tslip_mj.SimConfig or None"),
     (ENV_IDS, {"render_mode": "ansi"}, "render_mode = 'ansi' is not allowed: choose one of rgb_array"),
     (ENV_IDS, {"camera_name": "top"}, "camera_name = 'top' is not allowed: choose one of side"),
     (ENV_IDS, {"width": 4000}, "width = 4000 must be an integer in [16, 1280]"),

@@ -14,6 +14,13 @@ def test_defaults_are_table_one():
     assert p.damping == "bilinear"
 
 
+def test_values_are_stored_normalised():
+    """Integers become floats and -0.0 becomes 0.0: equal parameters hash and print alike (`c = -0` is not shown)."""
+    p = TSLIPParams(m=80, c=-0.0)
+    assert p == TSLIPParams(c=0.0) and isinstance(p.m, float) and str(p.c) == "0.0"
+    assert str(VirtualPoint(-0.0).r_vp) == "0.0"
+
+
 def test_params_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         TSLIPParams().m = 1.0
@@ -29,7 +36,9 @@ def test_params_are_frozen():
         ({"l0": 0.05, "r_hc": 0.1}, "r_hc = 0.1 m (below l0) is out of range: allowed [0, 0.05)"),
         ({"c": -1.0}, "c = -1.0 N*s/m^2 is out of range: allowed [0, 1e+07] N*s/m^2"),
         ({"damping": "quadratic"}, "damping = 'quadratic' is not allowed: choose one of bilinear, linear"),
-        ({"m": "heavy"}, "m must be a number, got 'heavy'"),
+        ({"m": "heavy"}, "m = 'heavy' must be a number in kg, not str"),
+        ({"m": "80"}, "m = '80' must be a number in kg, not str"),
+        ({"m": True}, "m = True must be a number in kg, not bool"),
     ],
 )
 def test_bad_morphology(kwargs, message):
@@ -46,6 +55,8 @@ def test_bad_morphology(kwargs, message):
         (lambda: VirtualPoint(5.0), "r_vp = 5.0 m is out of range: allowed [-2, 2] m"),
         (lambda: PIDGains(kp=-1.0), "kp = -1.0 is out of range: allowed [0, 1e+07]"),
         (lambda: PaperControllerParams(speed=0.0, r_vp=0.2), "speed = 0.0 m/s is out of range: allowed (0, 20] m/s"),
+        (lambda: SimConfig(native="no"), "native = 'no' must be True or False"),
+        (lambda: SimConfig(integrator=4), "integrator = 4 is not allowed: choose one of RK4, Euler, implicitfast"),
     ],
 )
 def test_bad_numerics_and_controller(make, message):

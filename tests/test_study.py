@@ -101,5 +101,5 @@ def test_toml_grid(tmp_path):
     spec = spec_from_toml(f)
     assert spec.speeds == (4.0, 6.0) and spec.damping == "linear" and spec.params.m == 70.0
     f.write_text("[params]\nmass = 70.0\n")
-    with pytest.raises(ValueError, match="unexpected keyword argument 'mass'"):
+    with pytest.raises(ValueError, match=r"unknown \[params\] keys \['mass'\]"):
         spec_from_toml(f)

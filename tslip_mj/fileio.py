@@ -6,9 +6,13 @@ place with `os.replace`, which is atomic on POSIX file systems. A failed write r
 
 from __future__ import annotations
 
+import ctypes
+import errno
+import fcntl
 import json
 import os
 import shutil
+import sys
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -47,26 +51,95 @@ def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
     return write_atomic(path, lambda tmp: np.savez_compressed(tmp, **arrays), suffix=".tmp.npz")
 
 
-def replace_dir(final: Path, fill: Callable[[Path], None]) -> Path:
-    """Fill a temporary sibling folder, then swap it in for `final` (which may exist).
+_RENAME_EXCHANGE = 2  # linux/fs.h: swap two paths atomically
 
-    The old folder is moved aside with one rename and the new one renamed into place, so a reader sees the old
-    or the new folder, and an interrupted swap leaves the old one under a hidden name, never half a folder.
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two existing paths in one atomic step (Linux renameat2 RENAME_EXCHANGE); False where unsupported."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    at_fdcwd = -100
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EXDEV):
+        return False  # kernel or file system without the flag: fall back
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def replace_dir(final: Path, fill: Callable[[Path], None]) -> Path:
+    """Fill a temporary sibling folder, then put it in place of `final` (which may exist) atomically.
+
+    A new folder appears with one rename; an existing one is swapped with the new one in one atomic exchange
+    (renameat2), so a reader sees the whole old folder or the whole new one, never a mix or a gap. Where the
+    exchange is not supported the old folder is first renamed aside (an interrupted swap then leaves it under a
+    hidden name, never half a folder).
     """
     final = Path(final)
     tmp = _tmp_sibling(final)
-    old = _tmp_sibling(final, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     try:
         fill(tmp)
-        if final.exists():
-            os.replace(final, old)
+        if not final.exists():
+            os.replace(tmp, final)
+            return final
+        if _exchange(tmp, final):
+            shutil.rmtree(tmp)  # tmp now holds the old folder
+            return final
+        old = _tmp_sibling(final, ".old")
+        os.replace(final, old)
         os.replace(tmp, final)
+        shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
-        if old.exists() and not final.exists():
-            os.replace(old, final)
         raise
-    shutil.rmtree(old, ignore_errors=True)
     return final
+
+
+class FolderLock:
+    """An exclusive lock on a folder (`.lock` inside it, flock): one writer at a time, across processes.
+
+    A second holder gets BlockingIOError at once (no waiting); the lock file names the holder's pid. The lock
+    goes with the process: a killed holder leaves nothing that blocks the next one.
+    """
+
+    def __init__(self, folder: Path, name: str = ".lock") -> None:
+        self.path = Path(folder) / name
+        self._fd: int | None = None
+
+    def holder(self) -> str:
+        try:
+            return self.path.read_text().strip() or "unknown"
+        except OSError:
+            return "unknown"
+
+    def acquire(self) -> None:
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()}\n".encode())
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> FolderLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()

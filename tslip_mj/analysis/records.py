@@ -19,6 +19,11 @@ def _num(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _degrees_input(rad: float) -> float:
+    """An input angle back in degrees: 12 significant digits undo the radian round trip (59.00000000000001 -> 59)."""
+    return float(f"{math.degrees(rad):.12g}") + 0.0
+
+
 def gait_record(gait: Gait) -> dict:
     """The documented JSON object of one condition (SI units, angles as named, the spec's signs)."""
     p = gait.params
@@ -37,7 +42,7 @@ def gait_record(gait: Gait) -> dict:
             "damping": p.damping,
             "r_vp": gait.r_vp,
             "speed": gait.speed,
-            "lean_deg": -math.degrees(gait.theta_des),
+            "lean_deg": _degrees_input(-gait.theta_des),
         },
         "theta_td_deg": _num(math.degrees(gait.theta_td)),
         "theta_vp_deg": _num(math.degrees(gait.theta_vp)),

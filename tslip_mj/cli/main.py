@@ -9,7 +9,7 @@ import argparse
 import sys
 
 from . import bench, export_model, outputs, run, study, tune
-from .common import InputError
+from .common import InputError, join_negative_values
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_values(list(sys.argv[1:] if argv is None else argv)))
     try:
         return int(args.func(args) or 0)
     except (InputError, ValueError) as e:

@@ -8,7 +8,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..outputs.rerun import DEFAULT_DECIMATION, DEFAULT_STEPS, FALLBACK_RRD, RerunLogger, SinkOptions
-from .common import positive_int
+from .common import bounded_int, positive_int
+
+MAX_STEPS = 200  # copies of the steady step in one recording (each about 1 MB at the default decimation)
 
 
 def _seconds(text: str) -> float:
@@ -39,10 +41,11 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--rerun-steps",
-        type=positive_int("--rerun-steps"),
+        type=bounded_int("--rerun-steps", 1, MAX_STEPS),
         default=DEFAULT_STEPS,
         metavar="N",
-        help=f"copies of the steady step in the recording (default {DEFAULT_STEPS})",
+        help=f"copies of the steady step in the recording (default {DEFAULT_STEPS}, at most {MAX_STEPS}: "
+        "about 1 MB each at the default decimation)",
     )
 
 

@@ -7,7 +7,6 @@ import contextlib
 import json
 import math
 import sys
-from pathlib import Path
 
 from .. import fileio
 from ..analysis.controller_run import run_controller
@@ -16,7 +15,7 @@ from ..analysis.metrics import UNITS
 from ..analysis.orbit import solve_orbit
 from ..analysis.records import gait_record, save_series
 from ..core.params import DAMPING_LAWS, TSLIPParams
-from .common import InputError, finite_float
+from .common import InputError, finite_float, out_folder
 from .rerun_args import add_rerun_arguments, logger_from_args
 
 
@@ -45,6 +44,10 @@ def main(args: argparse.Namespace) -> int:
         raise InputError(f"--r-vp = {args.r_vp} m is out of range: allowed [-2, 2] m")
     if not -60.0 <= args.lean_deg <= 60.0:
         raise InputError(f"--lean-deg = {args.lean_deg} deg is out of range: allowed [-60, 60] deg")
+    out = out_folder("--out", args.out)  # checked before solving: a bad path must not lose the result
+    if args.c is not None and args.c < 0.0:
+        unit = "N*s/m^2" if args.damping == "bilinear" else "N*s/m"
+        raise InputError(f"--c = {args.c} {unit} is out of range: allowed [0, 1e+07] {unit}")
     c = args.c if args.c is not None else default_damping(args.speed, args.damping)
     params = TSLIPParams(c=c, damping=args.damping)
     theta_des = -math.radians(args.lean_deg)
@@ -66,12 +69,7 @@ def main(args: argparse.Namespace) -> int:
         if logger is not None:
             logger.close()
     rec = gait_record(gait)
-    if args.out:
-        out = Path(args.out)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise InputError(f"--out {out}: cannot create the folder ({e.strerror})") from None
+    if out is not None:
         fileio.write_json(out / "result.json", rec)
         if gait.ok:
             save_series(out / "steady_step.npz", gait)
@@ -99,6 +97,11 @@ def controller_progress(stream=None):
         bar.close()
 
 
+def _fixed(v: float, decimals: int) -> str:
+    """A number with `decimals` decimals and no negative zero ('-0.000' reads as a sign where there is none)."""
+    return f"{round(v, decimals) + 0.0:.{decimals}f}"
+
+
 def format_record(rec: dict) -> str:
     """A readable table of one condition, with units."""
     p = rec["params"]
@@ -111,12 +114,13 @@ def format_record(rec: dict) -> str:
     if rec["status"] == "ok":
         a = rec["apex"]
         lines.append(
-            f"apex: y {a['y']:.4f} m, x_dot {a['x_dot']:.4f} m/s, theta {a['theta_deg']:.3f} deg, "
-            f"theta_dot {a['theta_dot_deg_s']:.3f} deg/s"
+            f"apex: y {_fixed(a['y'], 4)} m, x_dot {_fixed(a['x_dot'], 4)} m/s, theta {_fixed(a['theta_deg'], 3)} deg, "
+            f"theta_dot {_fixed(a['theta_dot_deg_s'], 3)} deg/s"
         )
+        fl = "-" if rec["floquet_abs_max"] is None else _fixed(rec["floquet_abs_max"], 4)
         lines.append(
-            f"touch-down angle {rec['theta_td_deg']:.3f} deg, VP angle {rec['theta_vp_deg']:.3f} deg, "
-            f"max |Floquet multiplier| {rec['floquet_abs_max']:.4f}"
+            f"touch-down angle {_fixed(rec['theta_td_deg'], 3)} deg, VP angle {_fixed(rec['theta_vp_deg'], 3)} deg, "
+            f"max |Floquet multiplier| {fl}"
         )
         lines.append(f"{'metric':<28}{'value':>14}  unit")
         for k, v in rec["metrics"].items():

@@ -29,10 +29,17 @@ def add_parser(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="address of a Dask scheduler to run the tasks on")
     p.add_argument("--no-figures", action="store_true", help="only the table (figures/report: tslip figures|report)")
+    p.add_argument(
+        "--reuse-stale",
+        action="store_true",
+        help="keep results an older version of tslip-mj computed in this folder (default: compute them again)",
+    )
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
+    if not args.out.strip():
+        raise InputError(f"--out = {args.out!r} is empty: give a folder")
     spec = spec_from_toml(Path(args.grid)) if args.grid else StudySpec()
     changes = {}
     if args.speeds is not None:
@@ -47,7 +54,9 @@ def main(args: argparse.Namespace) -> int:
         raise InputError(f"--workers = {args.workers} is out of range: allowed [1, 512]")
     spec = dataclasses.replace(spec, **changes)
     t0 = time.monotonic()
-    table = run_study(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler)
+    table = run_study(
+        spec, Path(args.out), workers=args.workers, scheduler=args.scheduler, reuse_stale=args.reuse_stale
+    )
     rows = read_table(table)
     ok = sum(r["status"] == Status.OK for r in rows)
     errors = sum(r["status"] == Status.ERROR for r in rows)

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ..analysis.damping import DEFAULTS_FILE, data_path, write_default_table
-from .common import InputError, float_list
+from .common import InputError, float_list, out_file
 
 
 def add_parser(sub) -> None:
@@ -20,5 +19,5 @@ def main(args: argparse.Namespace) -> int:
     speeds = float_list("--speeds", args.speeds)
     if any(not 0 < v <= 20 for v in speeds):
         raise InputError(f"--speeds = {args.speeds!r}: give one or more speeds in (0, 20] m/s")
-    write_default_table(Path(args.out), list(speeds))
+    write_default_table(out_file("--out", args.out), list(speeds))
     return 0

@@ -21,6 +21,7 @@ from typing import Protocol
 import mujoco
 
 from . import native as _native
+from .model import CALLBACK_LOCK
 
 
 class Law(Protocol):
@@ -81,6 +82,11 @@ def active_path() -> str | None:
 
 def ensure_installed() -> None:
     """Install the right route (cheap; called before stepping): native when every law allows it."""
+    with CALLBACK_LOCK:
+        _install()
+
+
+def _install() -> None:
     global _foreign_control, _foreign_passive, _warned_mixed
     current = mujoco.get_mjcb_control()
     if current is not None and not _ours(current, _control):

@@ -7,7 +7,9 @@ leg states as named tuples.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import threading
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -100,17 +102,33 @@ def build_spec(params: TSLIPParams, config: SimConfig) -> mujoco.MjSpec:
     return spec
 
 
+CALLBACK_LOCK = threading.RLock()
+"""Held while MuJoCo's process-global callbacks are changed (here and in `tslip_mj.core.callbacks`)."""
+
+
+def _is_native(callback: object) -> bool:
+    return callback is None or isinstance(callback, ctypes._CFuncPtr)
+
+
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
-    """Compile with the process-global callbacks lifted: the compiler runs forward passes on an internal
-    mjData that Python callbacks cannot be called with; they are put back afterwards."""
-    control, passive = mujoco.get_mjcb_control(), mujoco.get_mjcb_passive()
-    mujoco.set_mjcb_control(None)
-    mujoco.set_mjcb_passive(None)
-    try:
-        return spec.compile()
-    finally:
-        mujoco.set_mjcb_control(control)
-        mujoco.set_mjcb_passive(passive)
+    """Compile a spec while simulations may be stepping in other threads.
+
+    The compiler runs forward passes on an internal mjData. Native callbacks (the package's own, found by
+    their userdata tag) leave that data alone and stay installed, so other threads keep their law. Python
+    callbacks cannot be called with it: they are lifted for the compilation, under `CALLBACK_LOCK`, and put
+    back (a thread stepping with the Python law meanwhile would miss its law: the Python law is the fallback).
+    """
+    with CALLBACK_LOCK:
+        control, passive = mujoco.get_mjcb_control(), mujoco.get_mjcb_passive()
+        if _is_native(control) and _is_native(passive):
+            return spec.compile()
+        mujoco.set_mjcb_control(None)
+        mujoco.set_mjcb_passive(None)
+        try:
+            return spec.compile()
+        finally:
+            mujoco.set_mjcb_control(control)
+            mujoco.set_mjcb_passive(passive)
 
 
 def build_model(params: TSLIPParams, config: SimConfig) -> mujoco.MjModel:

@@ -10,12 +10,18 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-from ..controllers.validation import check_choice, check_range
+from ..controllers.validation import check_bool, check_choice, check_range
 
 DampingLaw = Literal["bilinear", "linear"]
 DAMPING_LAWS: tuple[str, ...] = ("bilinear", "linear")
 
+INTEGRATORS: tuple[str, ...] = ("RK4", "Euler", "implicitfast")
 GRAVITY = 9.81  # m/s^2, docs/conventions.md
+
+
+def _store(obj: object, name: str, value: object) -> None:
+    """Set a field of a frozen dataclass to its validated (normalised) value."""
+    object.__setattr__(obj, name, value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,14 +42,14 @@ class TSLIPParams:
     g: float = GRAVITY  # m/s^2
 
     def __post_init__(self) -> None:
-        check_range("m", self.m, 0.0, 1e4, "kg", low_open=True)
-        check_range("J", self.J, 0.0, 1e4, "kg m^2", low_open=True)
-        check_range("k", self.k, 0.0, 1e8, "N/m", low_open=True)
-        check_range("l0", self.l0, 0.0, 10.0, "m", low_open=True)
-        check_range("r_hc", self.r_hc, 0.0, self.l0, "m (below l0)", high_open=True)
-        check_range("c", self.c, 0.0, 1e7, "N*s/m^2" if self.damping == "bilinear" else "N*s/m")
         check_choice("damping", self.damping, DAMPING_LAWS)
-        check_range("g", self.g, 0.0, 100.0, "m/s^2", low_open=True)
+        _store(self, "m", check_range("m", self.m, 0.0, 1e4, "kg", low_open=True))
+        _store(self, "J", check_range("J", self.J, 0.0, 1e4, "kg m^2", low_open=True))
+        _store(self, "k", check_range("k", self.k, 0.0, 1e8, "N/m", low_open=True))
+        _store(self, "l0", check_range("l0", self.l0, 0.0, 10.0, "m", low_open=True))
+        _store(self, "r_hc", check_range("r_hc", self.r_hc, 0.0, self.l0, "m (below l0)", high_open=True))
+        _store(self, "c", check_range("c", self.c, 0.0, 1e7, "N*s/m^2" if self.damping == "bilinear" else "N*s/m"))
+        _store(self, "g", check_range("g", self.g, 0.0, 100.0, "m/s^2", low_open=True))
 
     def replace(self, **changes: object) -> TSLIPParams:
         """A copy with some fields changed (validated again)."""
@@ -75,16 +81,19 @@ class SimConfig:
     native: bool = True  # run the stance law as compiled callbacks (tslip_mj.core.native) when available
 
     def __post_init__(self) -> None:
-        check_range("timestep", self.timestep, 1e-6, 1e-2, "s")
-        check_choice("integrator", self.integrator, ("RK4", "Euler", "implicitfast"))
-        check_range("leg_mass", self.leg_mass, 1e-9, 1.0, "kg")
-        check_range("foot_mass", self.foot_mass, 1e-9, 1.0, "kg")
-        check_range("leg_inertia", self.leg_inertia, 1e-12, 1.0, "kg m^2")
-        check_range("constraint_timeconst_steps", self.constraint_timeconst_steps, 2.0, 100.0)
-        check_range("constraint_impedance", self.constraint_impedance, 0.0, 1.0, low_open=True, high_open=True)
-        check_range("tau_max", self.tau_max, 0.0, 1e6, "N m", low_open=True)
-        check_range("event_tol", self.event_tol, 1e-15, 1e-3, "s")
-        check_range("max_step_time", self.max_step_time, 0.01, 100.0, "s")
+        _store(self, "timestep", check_range("timestep", self.timestep, 1e-6, 1e-2, "s"))
+        check_choice("integrator", self.integrator, INTEGRATORS)
+        _store(self, "leg_mass", check_range("leg_mass", self.leg_mass, 1e-9, 1.0, "kg"))
+        _store(self, "foot_mass", check_range("foot_mass", self.foot_mass, 1e-9, 1.0, "kg"))
+        _store(self, "leg_inertia", check_range("leg_inertia", self.leg_inertia, 1e-12, 1.0, "kg m^2"))
+        steps = check_range("constraint_timeconst_steps", self.constraint_timeconst_steps, 2.0, 100.0)
+        _store(self, "constraint_timeconst_steps", steps)
+        imp = check_range("constraint_impedance", self.constraint_impedance, 0.0, 1.0, low_open=True, high_open=True)
+        _store(self, "constraint_impedance", imp)
+        _store(self, "tau_max", check_range("tau_max", self.tau_max, 0.0, 1e6, "N m", low_open=True))
+        _store(self, "event_tol", check_range("event_tol", self.event_tol, 1e-15, 1e-3, "s"))
+        _store(self, "max_step_time", check_range("max_step_time", self.max_step_time, 0.01, 100.0, "s"))
+        _store(self, "native", check_bool("native", self.native))
 
     def replace(self, **changes: object) -> SimConfig:
         return dataclasses.replace(self, **changes)

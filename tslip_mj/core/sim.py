@@ -99,6 +99,7 @@ class Simulation:
         self._g_start: tuple[float, ...] | None = None  # event values at the current state (see advance)
         self._theta_integral = 0.0
         self.time = 0.0
+        self.failure: tuple[Status, str] | None = None  # why advance() returned "fail"
 
     # --- state -------------------------------------------------------------------------------------------
     def reset(self, apex: ApexState, theta_td: float) -> None:
@@ -147,48 +148,63 @@ class Simulation:
     def _locate(self, g, g0: float, g1: float, dt: float) -> float:
         """Re-integrate the last step (saved in self._saved) to the root of g; return the step length used.
 
-        g0, g1 = g at the start and the end of the full step (opposite signs). Illinois false position on the
-        sub-step length until the bracket is below event_tol; on return the data hold the state at the end of
-        the bracket, where g has changed sign.
+        g0, g1 = g at the start and the end of the full step, which must bracket a root (g0 on one side of zero,
+        g1 on the other or at zero). Illinois false position on the sub-step length until the bracket is below
+        event_tol; on return the data hold the state at the end of the bracket, where g has changed sign. The
+        model's timestep is restored however this ends.
         """
-        lo, hi, glo, ghi = 0.0, dt, g0, g1
-        side = 0
-        for _ in range(LOCATE_MAX_ITER):
-            if hi - lo <= self.config.event_tol:
-                break
-            tau = hi - ghi * (hi - lo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
-            if not (lo < tau < hi):
-                tau = 0.5 * (lo + hi)
+        if not ((g0 > 0.0) != (g1 > 0.0) or (g1 == 0.0 and g0 != 0.0)):
+            raise RuntimeError(f"event location needs a sign change over the step: g = {g0!r} -> {g1!r}")
+        try:
+            lo, hi, glo, ghi = 0.0, dt, g0, g1
+            side = 0
+            for _ in range(LOCATE_MAX_ITER):
+                if hi - lo <= self.config.event_tol:
+                    break
+                tau = hi - ghi * (hi - lo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
+                if not (lo < tau < hi):
+                    tau = 0.5 * (lo + hi)
+                mujoco.mj_setState(self.model, self.data, self._saved, self._sig)
+                self._physics_step(tau)
+                gt = g()
+                if gt == 0.0:
+                    hi = tau
+                    break
+                if (gt > 0.0) == (g0 > 0.0):
+                    lo, glo = tau, gt
+                    if side == -1:
+                        ghi *= 0.5
+                    side = -1
+                else:
+                    hi, ghi = tau, gt
+                    if side == 1:
+                        glo *= 0.5
+                    side = 1
             mujoco.mj_setState(self.model, self.data, self._saved, self._sig)
-            self._physics_step(tau)
-            gt = g()
-            if gt == 0.0:
-                hi = tau
-                break
-            if (gt > 0.0) == (g0 > 0.0):
-                lo, glo = tau, gt
-                if side == -1:
-                    ghi *= 0.5
-                side = -1
-            else:
-                hi, ghi = tau, gt
-                if side == 1:
-                    glo *= 0.5
-                side = 1
-        mujoco.mj_setState(self.model, self.data, self._saved, self._sig)
-        self._physics_step(hi)
-        self.model.opt.timestep = self.config.timestep
+            self._physics_step(hi)
+        finally:
+            self.model.opt.timestep = self.config.timestep
         self._g_start = None  # the state moved to the event: the cached event values are stale
         return hi
 
-    def _check_alive(self) -> tuple[Status, str] | None:
-        x, y, th, vx, vy, om = self.tmodel.trunk_state(self.data)
-        if not all(math.isfinite(v) for v in (x, y, th, vx, vy, om)):
-            return Status.DIVERGED, "state became non-finite"
-        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            return Status.DIVERGED, "MuJoCo reported a bad acceleration (the integration diverged)"
+    def diverged(self) -> str:
+        """Why the integration has diverged ('' if it has not): a non-finite state, MuJoCo's bad-acceleration
+        warning (MuJoCo then resets the state, which would hide the divergence), or absurd velocities."""
+        d = self.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return "state became non-finite"
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            return "MuJoCo reported a bad acceleration (the integration diverged)"
+        _, _, _, vx, vy, om = self.tmodel.trunk_state(d)
         if max(abs(vx), abs(vy), abs(om)) > DIVERGED_SPEED:
-            return Status.DIVERGED, f"velocities above {DIVERGED_SPEED:g} (m/s, rad/s)"
+            return f"velocities above {DIVERGED_SPEED:g} (m/s, rad/s)"
+        return ""
+
+    def _check_alive(self) -> tuple[Status, str] | None:
+        reason = self.diverged()
+        if reason:
+            return Status.DIVERGED, reason
+        x, y, th, vx, vy, om = self.tmodel.trunk_state(self.data)
         if abs(th) > FALL_PITCH:
             return Status.FELL, f"trunk pitched to {math.degrees(th):.1f} deg (limit {math.degrees(FALL_PITCH):g} deg)"
         hip_y = self.tmodel.hip_position(x, y, th)[1]
@@ -197,11 +213,24 @@ class Simulation:
         return None
 
     def set_touchdown_angle(self, theta_td: float) -> None:
-        """Commanded touch-down angle (rad); in descent the leg moves there at once."""
-        self._psi_flight = math.pi / 2 - theta_td
-        self._g_start = None
+        """Commanded touch-down angle (rad); in descent the leg moves there at once.
+
+        In descent the new leg must leave the foot above the ground (else ValueError, nothing changed): a foot
+        placed below the ground line would be pinned there at the next step.
+        """
+        psi = math.pi / 2 - theta_td
         if self.phase is Phase.DESCENT:
-            self.tmodel.place_leg(self.data, self._psi_flight)
+            q_hip = float(self.data.qpos[self.tmodel.ids.qhip])
+            self.tmodel.place_leg(self.data, psi)
+            foot_y = self._foot_height()
+            if foot_y <= 0.0:
+                self.data.qpos[self.tmodel.ids.qhip] = q_hip  # put the leg back
+                raise ValueError(
+                    f"theta_td = {math.degrees(theta_td):.3f} deg puts the foot {-foot_y:.4f} m below the ground "
+                    "in descent: choose a flatter leg (a smaller angle) or set it at the apex"
+                )
+        self._psi_flight = psi
+        self._g_start = None
 
     def set_hip_law(
         self, vp: VirtualPoint, pid: PIDGains | None = None, theta_des: float = 0.0, pid_state: PIDState | None = None
@@ -215,8 +244,9 @@ class Simulation:
     def advance(self) -> tuple[float, str | None]:
         """One physics step; an event inside it ends the step at the event.
 
-        Returns (h, event): the time advanced and "touchdown", "takeoff", "apex", "no_apex" or None.
-        After "apex" the next descent begins with the leg at the commanded touch-down angle.
+        Returns (h, event): the time advanced and "touchdown", "takeoff", "apex", "no_apex", None, or "fail"
+        when the hybrid model cannot go on (`failure` says why: a foot below the ground in descent, a touch-down
+        with the leg lengthening). After "apex" the next descent begins with the leg at the commanded angle.
         """
         tm, d, dt = self.tmodel, self.data, self.config.timestep
         ids = tm.ids
@@ -228,6 +258,9 @@ class Simulation:
         self._g_start = None
         if self.phase is Phase.DESCENT:
             g0 = g_start[0] if g_start is not None else self._foot_height()
+            if g0 <= 0.0:  # only a caller that moved the leg or the trunk by hand gets here
+                self.failure = (Status.FELL, f"foot {-g0:.4f} m below the ground in descent: no touch-down")
+                return 0.0, "fail"
             self._physics_step()
             g1 = self._foot_height()
             if g1 <= 0.0:
@@ -237,6 +270,17 @@ class Simulation:
                     self._before_switch()
                     self.time -= h
                 tm.pin_foot(d)
+                ldot = float(d.qvel[ids.vleg])
+                if ldot > 0.0:  # the hip moves away from the foot: the leg would pull on the ground
+                    tm.release_foot(d)
+                    self.time += h
+                    d.time = self.time
+                    self.failure = (
+                        Status.FELL,
+                        f"touch-down with the leg lengthening at {ldot:.3g} m/s (the hip moves away from the "
+                        "foot): no stance",
+                    )
+                    return h, "fail"
                 self.law.stance = True
                 self.phase = Phase.STANCE
                 event = "touchdown"
@@ -344,7 +388,9 @@ class Simulation:
         start = self.apex_state()
         t0 = self.time
         self.phase = Phase.DESCENT
-        self.set_touchdown_angle(theta_td)
+        self._psi_flight = math.pi / 2 - theta_td  # checked below: a foot under the ground is a failed step
+        self._g_start = None
+        self.tmodel.place_leg(self.data, self._psi_flight)
         self.set_hip_law(vp, pid, theta_des, pid_state)
         self._theta_integral = 0.0
         res = StepResult(Status.OK, "", start, None, theta_td, vp)
@@ -374,6 +420,9 @@ class Simulation:
                     break
                 _, event = self.advance()
                 t = self.time - t0
+                if event == "fail":
+                    res.status, res.reason = self.failure
+                    break
                 if event is not None:
                     name = "takeoff" if event == "no_apex" else event
                     res.events.append((t, name))

@@ -7,7 +7,6 @@ touch-down / take-off / apex events; nothing here changes the physics.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -17,7 +16,7 @@ from ..analysis.damping import default_damping
 from ..analysis.gait import initial_guess
 from ..analysis.metrics import ground_reaction_force as grf_of_parts
 from ..controllers.state import ApexState
-from ..controllers.validation import check_choice, check_range
+from ..controllers.validation import check_bool, check_choice, check_int, check_pair, check_range
 from ..core.params import DAMPING_LAWS, SimConfig, TSLIPParams
 from ..core.sim import Phase, Simulation
 
@@ -25,30 +24,6 @@ MAX_RENDER_WIDTH, MAX_RENDER_HEIGHT = 1280, 720  # models/scene.xml <global offw
 GRF_ARROW_M_PER_BODY_WEIGHT = 0.4  # m of arrow per m*g of ground reaction force
 GRF_ARROW_RGBA = np.array([0.85, 0.15, 0.1, 0.85], dtype=np.float32)
 GRF_ARROW_WIDTH = 0.015  # m
-
-
-def check_pair(name: str, value: Any, low: float, high: float, unit: str = "") -> tuple[float, float]:
-    """A (low, high) interval inside [low, high] with value[0] <= value[1], else a ValueError naming it."""
-    u = f" {unit}" if unit else ""
-    try:
-        a, b = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r} must be a pair (low, high) of numbers{u}") from None
-    if not (math.isfinite(a) and math.isfinite(b) and low <= a <= b <= high):
-        raise ValueError(f"{name} = {value!r}{u} must satisfy {low:g} <= low <= high <= {high:g}{u}")
-    return a, b
-
-
-def check_bool(name: str, value: Any) -> bool:
-    if not isinstance(value, bool | np.bool_):
-        raise ValueError(f"{name} = {value!r} must be True or False")
-    return bool(value)
-
-
-def check_int(name: str, value: Any, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not low <= value <= high:
-        raise ValueError(f"{name} = {value!r} must be an integer in [{low}, {high}]")
-    return int(value)
 
 
 def resolve_damping(damping_c: float | None, damping: str, speed: float) -> float:
@@ -187,6 +162,30 @@ class TSLIPEnvBase(gym.Env):
             "exclude_current_positions_from_observation", exclude_current_positions_from_observation
         )
         return c
+
+    _ended = False  # the episode terminated: step() refuses until reset()
+
+    def _checked_action(self, action) -> np.ndarray:
+        """The action as float64 of exactly the action space's shape, finite, clipped to its bounds.
+
+        ValueError for a wrong shape (no broadcasting, no silent use of the first entries) or a non-finite
+        entry.
+        """
+        space = self.action_space
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action = {action!r} must be an array of numbers of shape {space.shape}") from None
+        if a.shape != space.shape:
+            raise ValueError(f"action has shape {a.shape}, expected {space.shape} (the action space is {space})")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action = {a.tolist()} must be finite (the action space is {space})")
+        return np.clip(a, space.low, space.high)
+
+    def _check_running(self) -> None:
+        """RuntimeError when the episode has terminated and reset() was not called since."""
+        if self._ended:
+            raise RuntimeError("the episode has terminated: call reset() before step()")
 
     def _init_render(self, render_mode: str | None, width: int, height: int, camera_name: str) -> None:
         if render_mode is not None:

@@ -8,18 +8,11 @@ import numpy as np
 from gymnasium import spaces
 
 from ..controllers.raibert import RaibertGains, RaibertState
-from ..controllers.validation import check_range
+from ..controllers.validation import check_bool, check_int, check_pair, check_range
 from ..core import callbacks
 from ..core.params import SimConfig
 from ..core.sim import Phase
-from .base import (
-    TSLIPEnvBase,
-    check_bool,
-    check_int,
-    check_pair,
-    make_simulation,
-    start_apex,
-)
+from .base import TSLIPEnvBase, make_simulation, start_apex
 
 SPEED_SCALE = 1.0  # m/s, width of the speed-tracking kernel
 LEAN_SCALE = math.radians(10.0)  # rad, width of the lean-tracking kernel
@@ -166,8 +159,9 @@ class TSLIPHipEnv(TSLIPEnvBase):
     def _unhealthy_reason(self) -> str:
         tm = self.sim.tmodel
         x, y, th, vx, vy, om = tm.trunk_state(self.sim.data)
-        if not all(math.isfinite(v) for v in (x, y, th, vx, vy, om)):
-            return "state became non-finite"
+        diverged = self.sim.diverged()
+        if diverged:
+            return diverged
         if not self._terminate_when_unhealthy:
             return ""
         hip_y = tm.hip_position(x, y, th)[1]
@@ -194,10 +188,12 @@ class TSLIPHipEnv(TSLIPEnvBase):
         self._law.tau_external = 0.0
         self.sim.reset(apex, theta_td)
         info = {"x_position": apex.x, "x_velocity": apex.x_dot, "theta_td": theta_td, "time": 0.0}
+        self._ended = False
         return self._get_obs(), info
 
     def step(self, action):
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
+        self._check_running()
+        a = self._checked_action(action)
         sim, d = self.sim, self.sim.data
         callbacks.ensure_installed()  # another simulation may have changed MuJoCo's global callbacks
         qhip = sim.tmodel.ids.qhip
@@ -246,6 +242,7 @@ class TSLIPHipEnv(TSLIPEnvBase):
             "theta_td": self.theta_td,
             "failure": failure,
         }
+        self._ended = bool(failure)
         return obs, reward, bool(failure), False, info
 
     def _next_touchdown(self) -> str:
@@ -256,7 +253,8 @@ class TSLIPHipEnv(TSLIPEnvBase):
         else:
             theta_td = self._raibert.update(sim.apex_state(), self.target_speed, self._raibert_gains)
         self.theta_td = theta_td
-        sim.set_touchdown_angle(theta_td)
-        if sim.tmodel.foot_position(sim.data)[1] <= 0.0:
+        try:
+            sim.set_touchdown_angle(theta_td)
+        except ValueError:
             return "foot below ground at apex: apex too low for this touch-down angle"
         return ""

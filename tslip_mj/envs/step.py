@@ -9,11 +9,11 @@ from gymnasium import spaces
 
 from ..analysis.metrics import step_metrics
 from ..controllers.pid import PIDGains, PIDState
-from ..controllers.validation import check_range
+from ..controllers.validation import check_bool, check_pair, check_range
 from ..controllers.virtual_point import R_VP_LIMIT, VirtualPoint
 from ..core.params import SimConfig
 from ..core.sim import StepResult
-from .base import TSLIPEnvBase, check_bool, check_pair, make_simulation, start_apex
+from .base import TSLIPEnvBase, make_simulation, start_apex
 
 SPEED_SCALE = 0.5  # m/s, width of the apex-speed tracking kernel
 LEAN_SCALE = math.radians(5.0)  # rad, width of the mean-pitch tracking kernel
@@ -164,10 +164,8 @@ class TSLIPStepEnv(TSLIPEnvBase):
 
     # --- actions and observations by name ------------------------------------------------------------------
     def decode_action(self, action: np.ndarray) -> tuple[float, float, float, float]:
-        """(theta_td rad, r_vp m, theta_vp rad, pid weight) of an action (clipped to [-1, 1])."""
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
-        if a.shape != (4,):
-            raise ValueError(f"action has shape {np.shape(action)}, expected (4,)")
+        """(theta_td rad, r_vp m, theta_vp rad, pid weight) of an action (checked, clipped to [-1, 1])."""
+        a = self._checked_action(action)
         return tuple(_decode(float(v), lo, hi) for v, (lo, hi) in zip(a, self.ranges, strict=True))
 
     def encode_action(self, theta_td: float, r_vp: float, theta_vp: float, pid_weight: float) -> np.ndarray:
@@ -205,9 +203,11 @@ class TSLIPStepEnv(TSLIPEnvBase):
         self.last_step = None
         a = self.sim.apex_state()
         self._obs = self._make_obs(a.y, a.x_dot, a.theta, a.theta_dot, a.theta, theta_td, 0.0, 0.0, a.x)
+        self._ended = False
         return self._obs.copy(), {"x_position": a.x, "x_velocity": a.x_dot}
 
     def step(self, action):
+        self._check_running()
         theta_td, r_vp, theta_vp, w_pid = self.decode_action(action)
         g = self.pid_gains
         pid = PIDGains(g.kp * w_pid, g.kd * w_pid, g.ki * w_pid) if w_pid > 0.0 else None
@@ -272,4 +272,5 @@ class TSLIPStepEnv(TSLIPEnvBase):
                 "pid_weight": w_pid,
             }
         )
+        self._ended = bool(failure)
         return self._obs.copy(), reward, bool(failure), False, info

@@ -4,16 +4,23 @@ Execution: one task per speed tunes c; then, per speed and per sign of r_VP, one
 outwards from the r_VP = 0 orbit and writes every condition as soon as it is solved (`tslip_mj.study.tasks`).
 Tasks run on a `concurrent.futures` executor: a local process pool by default, or a Dask cluster's executor,
 through the same code. Tasks write their results into the study folder themselves, so Dask workers must see that
-folder (one machine, or a shared file system). A rerun with the same inputs reuses every finished condition and
-recomputes none; a folder holding a study with other inputs is refused. The table is rebuilt from the condition
-folders at the end (`tslip_mj.study.storage`).
+folder (one machine, or a shared file system).
+
+Resuming and sharing a folder: a rerun reuses every finished condition and recomputes none; a broken file (a
+truncated result.json, a missing steady_step.npz) is named and its condition computed again; results of another
+version of this package are computed again unless `reuse_stale`; a folder holding a study with other inputs is
+refused; a second grid run into the same folder (same inputs) adds its conditions, and the table lists all of
+them. One study writes to a folder at a time (a lock); the worker processes end with the study.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -46,7 +53,7 @@ class Progress:
         work_total = self.n_tunes + self.n_conditions
         work_done = tuned + done
         elapsed = time.monotonic() - self.t0
-        if work_done > 0 and work_done < work_total:
+        if 0 < work_done < work_total:
             left = f", ~{elapsed / work_done * (work_total - work_done):.0f} s left"
         else:
             left = ""
@@ -55,23 +62,56 @@ class Progress:
         self.bar.set_postfix_str(f"{stage}, {failed} without gait{left}", refresh=False)
         self.bar.refresh()
 
+    def write(self, text: str) -> None:
+        self.bar.write(text, file=sys.stderr)
+
     def close(self) -> None:
         self.bar.close()
 
 
-def check_manifest(root: Path, spec: StudySpec) -> None:
-    """Refuse a folder that holds a study with other inputs; write (or rewrite) this study's manifest."""
+def check_manifest(root: Path, spec: StudySpec, reuse_stale: bool = False) -> tuple[list, tuple[str, ...], str]:
+    """Refuse a folder that holds a study with other inputs; merge this grid into the folder's manifest.
+
+    Returns the conditions of the folder (this grid's and those of earlier runs with the same inputs), the
+    hashes under which finished results are accepted (this version's, and with `reuse_stale` the older
+    version's), and a notice for the user ('' if none).
+    """
     path = root / storage.MANIFEST_FILE
-    mine = {"inputs": spec.inputs(), "inputs_hash": spec.inputs_hash()}
-    old = storage.read_json(path)
-    if old is not None and old.get("inputs_hash") != mine["inputs_hash"]:
-        diff = _diff(old.get("inputs", {}), mine["inputs"])
+    try:
+        old = storage.read_json(path)
+    except storage.UnreadableFile as e:
         raise ValueError(
-            f"{root} holds a study with other inputs ({'; '.join(diff[:6])}); "
-            "choose another --out folder or delete this one"
-        )
-    grid = {"speeds": list(spec.speeds), "r_vp": list(spec.r_vp)}
-    fileio.write_json(path, mine | {"grid": grid})
+            f"{e}; it records which inputs the folder's results belong to: delete it to reuse the folder (each "
+            "condition is checked against its own inputs again) or choose another --out folder"
+        ) from None
+    mine = {"inputs": spec.inputs(), "inputs_hash": spec.inputs_hash()}
+    conditions = {tuple(c) for c in spec.conditions}
+    accepted: tuple[str, ...] = ()
+    notice = ""
+    if old is not None and old.get("inputs_hash") != mine["inputs_hash"]:
+        old_inputs = old.get("inputs", {})
+        old_version = old_inputs.get("code_version", "0.1.0")
+        if _diff(old_inputs, spec.inputs(old_version)):
+            diff = _diff(old_inputs, mine["inputs"])
+            raise ValueError(
+                f"{root} holds a study with other inputs ({'; '.join(diff[:6])}); "
+                "choose another --out folder or delete this one"
+            )
+        if reuse_stale:
+            accepted = (spec.inputs_hash(old_version),)
+            notice = f"{root}: reusing the results of tslip-mj {old_version} (--reuse-stale)"
+        else:
+            notice = (
+                f"{root}: its results were computed by tslip-mj {old_version}, this is "
+                f"{mine['inputs']['code_version']}: they are computed again (--reuse-stale keeps them)"
+            )
+    if old is not None and old.get("inputs_hash") in (mine["inputs_hash"], *accepted):
+        conditions |= {tuple(c) for c in old.get("conditions", [])}
+    mine["conditions"] = sorted(conditions)
+    if accepted:  # the folder still holds the older version's results: keep saying so
+        mine["inputs"], mine["inputs_hash"] = old["inputs"], old["inputs_hash"]
+    fileio.write_json(path, mine)
+    return sorted(conditions), accepted, notice
 
 
 def _diff(a, b, prefix: str = "") -> list[str]:
@@ -83,6 +123,26 @@ def _diff(a, b, prefix: str = "") -> list[str]:
         elif x != y:
             out.append(f"{prefix}{k}: {x!r} -> {y!r}")
     return out
+
+
+def _end_with_parent(parent: int) -> None:
+    """Worker initializer: the worker ends when the study's process ends (also when it is killed)."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG: the kernel kills us when the parent dies
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:  # elsewhere (and as a second line): poll the parent
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(1.0)
+
+    threading.Thread(target=watch, daemon=True, name="end-with-parent").start()
+    if os.getppid() != parent:  # the parent died before the line above ran
+        os._exit(1)
 
 
 def make_executor(workers: int | None = None, scheduler: str | None = None):
@@ -100,7 +160,10 @@ def make_executor(workers: int | None = None, scheduler: str | None = None):
     import multiprocessing as mp
 
     n = workers or os.cpu_count() or 1
-    return cf.ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")), None
+    pool = cf.ProcessPoolExecutor(
+        max_workers=n, mp_context=mp.get_context("spawn"), initializer=_end_with_parent, initargs=(os.getpid(),)
+    )
+    return pool, None
 
 
 def missing_record(spec: StudySpec, v: float, r: float) -> dict:
@@ -120,14 +183,12 @@ def missing_record(spec: StudySpec, v: float, r: float) -> dict:
     }
 
 
-def grid_records(root: Path, spec: StudySpec) -> list[dict]:
-    """The record of every condition of the grid, sorted by speed then r_VP (missing ones as errors)."""
-    h = spec.inputs_hash()
+def table_records(root: Path, spec: StudySpec, conditions, hashes: tuple[str, ...]) -> list[dict]:
+    """The record of every condition, sorted by speed then r_VP (missing ones as errors)."""
     out = []
-    for v in sorted(spec.speeds):
-        for r in sorted(spec.r_vp):
-            rec = storage.read_result(root, storage.condition_id(v, r), h)
-            out.append(rec if rec is not None else missing_record(spec, v, r))
+    for v, r in sorted(conditions):
+        rec = storage.read_result(root, storage.condition_id(v, r), hashes)
+        out.append(rec if rec is not None else missing_record(spec, v, r))
     return out
 
 
@@ -139,33 +200,67 @@ def run_study(
     executor: cf.Executor | None = None,
     progress: bool = True,
     extras: bool = True,
+    reuse_stale: bool = False,
 ) -> Path:
     """Run (or resume) a study into `out`; return the path of results.csv."""
     out = Path(out)
+    if str(out) in ("", "."):
+        raise ValueError(f"--out {str(out)!r}: give the study's own folder (e.g. results/study)")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: is a file, not a folder")
+    if out.is_dir() and (out / storage.RESULT_FILE).exists():
+        raise ValueError(f"--out {out}: a `tslip run --out` folder (one condition), not a study folder")
     try:
         for sub in (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR):
             (out / sub).mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ValueError(f"--out {out}: cannot create the folder ({e.strerror})") from None
-    check_manifest(out, spec)
+    lock = fileio.FolderLock(out)
+    try:
+        lock.acquire()
+    except BlockingIOError:
+        raise ValueError(
+            f"--out {out}: another `tslip study` is writing to this folder ({lock.holder()}); "
+            "wait for it to finish or choose another --out folder"
+        ) from None
+    try:
+        return _run_locked(spec, out, workers, scheduler, executor, progress, extras, reuse_stale)
+    finally:
+        lock.release()
+
+
+def _run_locked(spec, out, workers, scheduler, executor, progress, extras, reuse_stale) -> Path:
+    conditions, accepted, notice = check_manifest(out, spec, reuse_stale)
+    hashes = (spec.inputs_hash(), *accepted)
+    bar = Progress(len(spec.speeds), len(spec.conditions), enabled=progress)
+    if notice:
+        bar.write(f"tslip study: {notice}")
+    problems: set[str] = set()
+
+    def problem(message: str) -> None:
+        if message not in problems:
+            problems.add(message)
+            bar.write(f"tslip study: {message}")
+
+    # broken files are named once, before the workers recompute them
+    cids = [storage.condition_id(v, r) for v, r in spec.conditions]
+    for cid in cids:
+        storage.read_result(out, cid, hashes, on_problem=problem)
     own = executor is None
     client = None
     if own:
         executor, client = make_executor(workers, scheduler)
-    h = spec.inputs_hash()
-    cids = [storage.condition_id(v, r) for v in spec.speeds for r in spec.r_vp]
-    bar = Progress(len(spec.speeds), len(cids), enabled=progress)
     tuned = 0
 
     def refresh() -> None:
-        recs = [storage.read_result(out, cid, h) for cid in cids]
+        recs = [storage.read_result(out, cid, hashes) for cid in cids]
         done = [r for r in recs if r is not None]
         bar.update(tuned, len(done), sum(r["status"] != Status.OK for r in done))
 
     errors: list[str] = []
     extras_speed = min(spec.speeds, key=lambda v: abs(v - EXTRAS_SPEED)) if extras else None
     try:
-        pending = {executor.submit(tune_task, spec, v, str(out)): ("tune", v) for v in spec.speeds}
+        pending = {executor.submit(tune_task, spec, v, str(out), accepted): ("tune", v) for v in spec.speeds}
         while pending:
             finished, _ = cf.wait(pending, timeout=PROGRESS_PERIOD, return_when=cf.FIRST_COMPLETED)
             for fut in finished:
@@ -180,11 +275,14 @@ def run_study(
                 tuned += 1
                 if v == extras_speed:
                     for name, r in EXTRAS:
-                        pending[executor.submit(extras_task, spec, name, v, r, res["c"], str(out))] = ("extra", v)
+                        f3 = executor.submit(extras_task, spec, name, v, r, res["c"], str(out), accepted)
+                        pending[f3] = ("extra", v)
                 for sign in (1.0, -1.0):
                     radii = sorted((r for r in spec.r_vp if r * sign > 0), key=abs)
                     if radii:
-                        f2 = executor.submit(chain_task, spec, v, res["c"], res.get("orbit0"), radii, str(out))
+                        f2 = executor.submit(
+                            chain_task, spec, v, res["c"], res.get("orbit0"), radii, str(out), accepted
+                        )
                         pending[f2] = ("chain", v)
             refresh()
     finally:
@@ -197,4 +295,4 @@ def run_study(
                 executor.shutdown(wait=True, cancel_futures=True)
     for e in errors:
         print(f"tslip study: {e}", file=sys.stderr)
-    return storage.write_table(out / storage.TABLE_FILE, grid_records(out, spec))
+    return storage.write_table(out / storage.TABLE_FILE, table_records(out, spec, conditions, hashes))

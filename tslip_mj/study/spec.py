@@ -34,26 +34,31 @@ class StudySpec:
     config: SimConfig = dataclasses.field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
-        if len(self.speeds) == 0:
-            raise ValueError("speeds is empty: give at least one speed in (0, 20] m/s")
-        if len(self.r_vp) == 0:
-            raise ValueError("r_vp is empty: give at least one VP radius in [-2, 2] m")
-        for v in self.speeds:
-            check_range("speed", v, 0.0, 20.0, "m/s", low_open=True)
-        for r in self.r_vp:
-            check_range("r_vp", r, -2.0, 2.0, "m")
+        object.__setattr__(self, "speeds", _values("speeds", self.speeds, "speed", 0.0, 20.0, "m/s", low_open=True))
+        object.__setattr__(self, "r_vp", _values("r_vp", self.r_vp, "r_vp", -2.0, 2.0, "m"))
         check_choice("damping", self.damping, DAMPING_LAWS)
-        check_range("lean_deg", self.lean_deg, -60.0, 60.0, "deg")
-        if len(set(self.speeds)) != len(self.speeds) or len(set(self.r_vp)) != len(self.r_vp):
-            raise ValueError("speeds and r_vp must not repeat a value")
+        object.__setattr__(self, "lean_deg", check_range("lean_deg", self.lean_deg, -60.0, 60.0, "deg"))
+        if not isinstance(self.params, TSLIPParams):
+            raise ValueError(f"params = {self.params!r} must be a TSLIPParams")
+        if not isinstance(self.config, SimConfig):
+            raise ValueError(f"config = {self.config!r} must be a SimConfig")
 
     @property
     def theta_des(self) -> float:
         return -math.radians(self.lean_deg)
 
-    def inputs(self) -> dict:
-        """The inputs that every condition depends on (the grid itself is not among them)."""
+    @property
+    def conditions(self) -> list[tuple[float, float]]:
+        """(speed, r_vp) of every condition of the grid, sorted."""
+        return sorted((v, r) for v in self.speeds for r in self.r_vp)
+
+    def inputs(self, code_version: str | None = None) -> dict:
+        """The inputs that every condition depends on (the grid itself is not among them), with the version of
+        the code that computes them (this package's, unless another is named)."""
+        from .. import __version__
+
         return {
+            "code_version": __version__ if code_version is None else code_version,
             "damping": self.damping,
             "lean_deg": self.lean_deg,
             "params": {k: v for k, v in dataclasses.asdict(self.params).items() if k not in ("c", "damping")},
@@ -61,8 +66,27 @@ class StudySpec:
             "duty_factor_band": _file_digest("duty_factor_human.csv"),
         }
 
-    def inputs_hash(self) -> str:
-        return hashlib.sha256(json.dumps(self.inputs(), sort_keys=True).encode()).hexdigest()[:16]
+    def inputs_hash(self, code_version: str | None = None) -> str:
+        """The key of every result of this study (see `inputs`)."""
+        return hashlib.sha256(json.dumps(self.inputs(code_version), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _values(
+    name: str, values, item: str, low: float, high: float, unit: str, low_open: bool = False
+) -> tuple[float, ...]:
+    """A non-empty tuple of distinct numbers in range (normalised: floats, -0.0 as 0.0)."""
+    if isinstance(values, str | bytes) or not isinstance(values, list | tuple):
+        raise ValueError(f"{name} = {values!r} must be a list of numbers in {unit}")
+    if len(values) == 0:
+        lo = "(" if low_open else "["
+        raise ValueError(f"{name} is empty: give at least one {item} in {lo}{low:g}, {high:g}] {unit}")
+    out = tuple(check_range(item, v, low, high, unit, low_open=low_open) for v in values)
+    seen: set[float] = set()
+    for v in out:
+        if v in seen:
+            raise ValueError(f"{name}: the value {v:g} {unit} is given twice; give each value once")
+        seen.add(v)
+    return out
 
 
 def _file_digest(name: str) -> str:
@@ -71,46 +95,54 @@ def _file_digest(name: str) -> str:
 
 
 def spec_from_toml(path: Path) -> StudySpec:
-    """A study from a TOML grid file: [grid] speeds, r_vp, damping, lean_deg; [params] morphology; [sim]."""
+    """A study from a TOML grid file: [grid] speeds, r_vp, damping, lean_deg; [params] morphology; [sim].
+
+    Every error names the file (as `--grid FILE`), the table and the key; types are checked (a quoted number or
+    a boolean is not a number, `native = "no"` is not a boolean).
+    """
+    where = f"--grid {path}"
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{where}: is a folder, not a TOML file")
     try:
-        doc = tomllib.loads(Path(path).read_text())
+        doc = tomllib.loads(p.read_text())
     except FileNotFoundError:
-        raise ValueError(f"--grid {path}: no such file") from None
+        raise ValueError(f"{where}: no such file") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{where}: not a text file (not UTF-8); give a TOML grid file") from None
+    except OSError as e:
+        raise ValueError(f"{where}: cannot be read ({e.strerror})") from None
     except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"--grid {path}: not valid TOML ({e})") from None
+        raise ValueError(f"{where}: not valid TOML ({e})") from None
     unknown = set(doc) - {"grid", "params", "sim"}
     if unknown:
-        raise ValueError(f"--grid {path}: unknown tables {sorted(unknown)}; allowed: grid, params, sim")
+        raise ValueError(f"{where}: unknown tables {sorted(unknown)}; allowed: grid, params, sim")
+    for table in ("grid", "params", "sim"):
+        if table in doc and not isinstance(doc[table], dict):
+            raise ValueError(f"{where}: {table} = {doc[table]!r} must be a table [{table}], not a value")
     grid = doc.get("grid", {})
     allowed = {"speeds", "r_vp", "damping", "lean_deg"}
     if set(grid) - allowed:
-        raise ValueError(
-            f"--grid {path}: unknown [grid] keys {sorted(set(grid) - allowed)}; allowed: {sorted(allowed)}"
-        )
-    kw = {}
-    for key in ("speeds", "r_vp"):
-        if key in grid:
-            vals = grid[key]
-            if not isinstance(vals, list) or not all(isinstance(x, int | float) for x in vals):
-                raise ValueError(f"--grid {path}: [grid] {key} = {vals!r} must be a list of numbers")
-            kw[key] = tuple(float(x) for x in vals)
-    if "damping" in grid:
-        kw["damping"] = str(grid["damping"])
-    if "lean_deg" in grid:
-        if not isinstance(grid["lean_deg"], int | float):
-            raise ValueError(f"--grid {path}: [grid] lean_deg = {grid['lean_deg']!r} must be a number")
-        kw["lean_deg"] = float(grid["lean_deg"])
+        raise ValueError(f"{where}: unknown [grid] keys {sorted(set(grid) - allowed)}; allowed: {sorted(allowed)}")
+    kw = {k: grid[k] for k in ("speeds", "r_vp", "damping", "lean_deg") if k in grid}
     params = doc.get("params", {})
     if "c" in params or "damping" in params:
-        raise ValueError(f"--grid {path}: [params] c/damping are set by the study ([grid] damping; c is tuned)")
+        raise ValueError(f"{where}: [params] c/damping are set by the study ([grid] damping; c is tuned)")
+    for table, cls, key in (("params", TSLIPParams, "params"), ("sim", SimConfig, "config")):
+        values = doc.get(table)
+        if values is None:
+            continue
+        names = {f.name for f in dataclasses.fields(cls)}
+        if set(values) - names:
+            raise ValueError(f"{where}: unknown [{table}] keys {sorted(set(values) - names)}; allowed: {sorted(names)}")
+        try:
+            kw[key] = cls(**values)
+        except ValueError as e:
+            raise ValueError(f"{where}: [{table}] {e}") from None
     try:
-        if params:
-            kw["params"] = TSLIPParams(**params)
-        if "sim" in doc:
-            kw["config"] = SimConfig(**doc["sim"])
-    except TypeError as e:
-        raise ValueError(f"--grid {path}: {e}") from None
-    return StudySpec(**kw)
+        return StudySpec(**kw)
+    except ValueError as e:
+        raise ValueError(f"{where}: [grid] {e}") from None
 
 
 def provenance(config: SimConfig) -> dict:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import zipfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,12 +44,31 @@ EXTRAS_DIR = "extras"
 DAMPING_DIR = "damping"
 
 
+def _exact_decimal(x: float, min_decimals: int) -> tuple[str, int]:
+    """(digits, decimals): `x` with at least `min_decimals` decimals and as many more as it takes to read back
+    as the same float, so distinct numbers never share a name."""
+    d = min_decimals
+    while float(f"{x:.{d}f}") != x and d < 20:
+        d += 1
+    return f"{x:.{d}f}", d
+
+
+def speed_label(speed: float) -> str:
+    """'v05.00' for 5 m/s; more decimals where the speed has them ('v04.001')."""
+    _, d = _exact_decimal(speed, 2)
+    return f"v{speed:0{3 + d}.{d}f}"
+
+
 def condition_id(speed: float, r_vp: float) -> str:
-    return f"v{speed:05.2f}_r{r_vp:+.3f}"
+    """The folder name of a condition, e.g. 'v05.00_r-0.200'; unique for distinct (speed, r_vp)."""
+    r_vp = r_vp + 0.0  # -0.0 is the VP at the CoM: the same condition as +0.0
+    digits, _ = _exact_decimal(r_vp, 3)
+    sign = "-" if r_vp < 0 else "+"
+    return f"{speed_label(speed)}_r{sign}{digits.lstrip('-')}"
 
 
 def damping_file(root: Path, speed: float) -> Path:
-    return Path(root) / DAMPING_DIR / f"v{speed:05.2f}.json"
+    return Path(root) / DAMPING_DIR / f"{speed_label(speed)}.json"
 
 
 # --- reading a saved condition ---------------------------------------------------------------------------------
@@ -79,8 +99,8 @@ class SavedStep:
                 series = {k: np.asarray(z[k], dtype=np.float64) for k in z.files}
                 vp = VirtualPoint(float(z["r_vp"]), float(z["theta_vp"]))
                 theta_td = float(z["theta_td"])
-        except (OSError, EOFError) as e:
-            raise ValueError(f"{path}: cannot read the saved steady step ({e})") from None
+        except (OSError, EOFError, zipfile.BadZipFile, KeyError) as e:
+            raise ValueError(f"{path}: cannot read the saved steady step ({type(e).__name__}: {e})") from None
         return cls(series, vp, theta_td)
 
 
@@ -132,10 +152,10 @@ class SavedCondition:
 def read_record(folder: Path) -> dict[str, Any]:
     """A condition's result.json; ValueError naming the file when it is missing or unreadable."""
     path = Path(folder) / RESULT_FILE
-    try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ValueError(f"{path}: cannot read the result ({e})") from None
+    rec = read_json(path)
+    if rec is None:
+        raise ValueError(f"{path}: no such file")
+    return rec
 
 
 def load_condition(folder: Path) -> SavedCondition | None:
@@ -149,18 +169,65 @@ def load_condition(folder: Path) -> SavedCondition | None:
     return SavedCondition(rec.get("condition_id", folder.resolve().name), folder, rec, step)
 
 
+class UnreadableFile(ValueError):
+    """A file of the study folder exists but cannot be read (truncated, empty, not what this package wrote)."""
+
+
 def read_json(path: Path) -> dict | None:
-    """A JSON object written by this package, or None if the file does not exist."""
+    """A JSON object written by this package, or None if the file does not exist.
+
+    Raises UnreadableFile (naming the file) when it exists but is empty, truncated or not a JSON object.
+    """
     path = Path(path)
-    if not path.exists():
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
         return None
-    return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise UnreadableFile(f"{path}: cannot be read ({e})") from None
+    try:
+        obj = json.loads(text)
+    except json.JSONDecodeError as e:
+        what = "empty" if not text.strip() else f"not valid JSON ({e.msg} at line {e.lineno})"
+        raise UnreadableFile(f"{path}: {what}") from None
+    if not isinstance(obj, dict):
+        raise UnreadableFile(f"{path}: not a JSON object")
+    return obj
 
 
-def read_result(root: Path, cid: str, inputs_hash: str, folder: str = CONDITIONS_DIR) -> dict | None:
-    """The record of a finished condition computed with these inputs, or None (missing, or other inputs)."""
-    rec = read_json(Path(root) / folder / cid / RESULT_FILE)
-    return rec if rec is not None and rec.get("inputs_hash") == inputs_hash else None
+def series_readable(path: Path) -> bool:
+    """Whether a steady_step.npz is complete (a readable archive holding every series field)."""
+    try:
+        SavedStep.from_npz(path)
+    except ValueError:
+        return False
+    return True
+
+
+def read_result(
+    root: Path, cid: str, inputs_hash: str | Iterable[str], folder: str = CONDITIONS_DIR, on_problem=None
+) -> dict | None:
+    """The record of a finished condition computed with these inputs, or None: missing, other inputs, or broken.
+
+    A condition counts as finished only when its result.json reads and, for a steady gait, its steady_step.npz
+    does too; a broken one is reported through `on_problem(message)` (naming the file) and is then recomputed.
+    `inputs_hash` may be several accepted hashes.
+    """
+    hashes = {inputs_hash} if isinstance(inputs_hash, str) else set(inputs_hash)
+    folder_p = Path(root) / folder / cid
+    try:
+        rec = read_json(folder_p / RESULT_FILE)
+    except UnreadableFile as e:
+        if on_problem is not None:
+            on_problem(f"{e}: the condition is computed again")
+        return None
+    if rec is None or rec.get("inputs_hash") not in hashes:
+        return None
+    if rec.get("status") == Status.OK and not series_readable(folder_p / SERIES_FILE):
+        if on_problem is not None:
+            on_problem(f"{folder_p / SERIES_FILE}: missing or unreadable: the condition is computed again")
+        return None
+    return rec
 
 
 def write_condition(root: Path, cid: str, record: dict, gait=None, folder: str = CONDITIONS_DIR) -> Path:
@@ -226,10 +293,24 @@ def write_table(path: Path, records: Iterable[dict]) -> Path:
 
 
 def read_table(path: Path) -> list[dict]:
-    """results.csv back as dicts of floats (numbers), strings, or None for empty cells."""
+    """results.csv back as dicts of floats (numbers), strings, or None for empty cells.
+
+    ValueError naming the file when it is not a complete table of this package (wrong header, a cut-off row).
+    """
+    path = Path(path)
     out = []
-    with open(path, newline="") as f:
-        for row in csv.DictReader(f):
+    rebuild = "rerun `tslip study` on its folder to rebuild it (finished conditions are reused, nothing is solved)"
+    try:
+        f = open(path, newline="")
+    except OSError as e:
+        raise ValueError(f"{path}: cannot be read ({e.strerror})") from None
+    with f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames is None or tuple(reader.fieldnames) != TABLE_COLUMNS:
+            raise ValueError(f"{path}: not a results table of this version (header differs); {rebuild}")
+        for i, row in enumerate(reader, start=2):
+            if None in row or any(v is None for v in row.values()):
+                raise ValueError(f"{path}: line {i} is cut off or has extra cells; {rebuild}")
             rec = {}
             for k, v in row.items():
                 if v == "":
@@ -253,9 +334,16 @@ class StudyData:
 
     def __init__(self, root: Path) -> None:
         root = Path(root)
+        if root.is_file():
+            raise ValueError(f"{root}: is a file, not a study folder")
         if not root.is_dir():
             raise ValueError(f"{root}: no such study folder")
         table = root / TABLE_FILE
+        if not table.exists() and (root / RESULT_FILE).exists():
+            raise ValueError(
+                f"{root}: a `tslip run --out` folder (one condition), not a study folder; "
+                f"show it with `tslip view {root}`"
+            )
         if not table.exists():
             raise ValueError(f"{root}: not a study folder (no {TABLE_FILE}); run `tslip study --out {root}` first")
         self.root = root

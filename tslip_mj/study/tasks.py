@@ -72,15 +72,24 @@ def _guess(orbit: dict | None) -> tuple[ApexState, float, float] | None:
     )
 
 
-def tune_task(spec: StudySpec, speed: float, root: str) -> dict:
-    """Tune c at this speed (r_VP = 0) unless a matching tuning file exists; return the tuning record."""
+def tune_task(spec: StudySpec, speed: float, root: str, accepted_hashes: tuple[str, ...] = ()) -> dict:
+    """Tune c at this speed (r_VP = 0) unless a matching tuning file exists; return the tuning record.
+
+    A tuning file that cannot be read is tuned again (the study's log names it).
+    """
     root_p = Path(root)
     path = storage.damping_file(root_p, speed)
     h = spec.inputs_hash()
-    if path.exists():
+    try:
         rec = storage.read_json(path)
-        if rec is not None and rec.get("inputs_hash") == h:
-            return rec
+    except storage.UnreadableFile:
+        rec = None
+    hashes = (h, *accepted_hashes)
+    cid0 = storage.condition_id(speed, 0.0)
+    # the r_VP = 0 condition is the tuning's own orbit: a missing or broken one is made by tuning again
+    zero_done = 0.0 not in spec.r_vp or storage.read_result(root_p, cid0, hashes) is not None
+    if rec is not None and rec.get("inputs_hash") in hashes and zero_done:
+        return rec
     try:
         c0 = default_damping(speed, spec.damping)
     except ValueError:
@@ -101,7 +110,6 @@ def tune_task(spec: StudySpec, speed: float, root: str) -> dict:
         "reason": reason,
         "inputs_hash": h,
     }
-    cid0 = storage.condition_id(speed, 0.0)
     if gait is not None:
         rec["orbit0"] = condition_record(gait, spec, cid0)["orbit"]
         if 0.0 in spec.r_vp:
@@ -112,49 +120,84 @@ def tune_task(spec: StudySpec, speed: float, root: str) -> dict:
     return rec
 
 
+LADDER_STEP = 0.2  # m: the continuation in r_VP walks out from the r_VP = 0 orbit in steps of at most this
+
+
+def ladder(r_vp: float) -> list[float]:
+    """The radii a condition's orbit is continued along, from the r_VP = 0 orbit out to r_vp: the multiples of
+    LADDER_STEP below |r_vp| (with its sign), then r_vp. The path depends on r_vp alone, so a condition's result
+    does not depend on which other radii are in the grid."""
+    sign = 1.0 if r_vp > 0 else -1.0
+    k = math.floor(abs(r_vp) / LADDER_STEP - 1e-9)  # the ladder points strictly inside |r_vp|
+    return [sign * round(i * LADDER_STEP, 10) for i in range(1, k + 1)] + [r_vp]
+
+
 def chain_task(
-    spec: StudySpec, speed: float, c: float | None, orbit0: dict | None, radii: list[float], root: str
+    spec: StudySpec,
+    speed: float,
+    c: float | None,
+    orbit0: dict | None,
+    radii: list[float],
+    root: str,
+    accepted_hashes: tuple[str, ...] = (),
 ) -> list[str]:
-    """Solve the conditions at `radii` (one sign, by increasing |r|) from the r_VP = 0 orbit outwards."""
+    """Solve the conditions at `radii` (one sign of r_VP) by continuation from the r_VP = 0 orbit.
+
+    Each radius is solved from the orbit of the radius before it on its `ladder` (ladder points that are not
+    conditions of the grid are solved too, and not saved). Finished conditions (also those computed under one of
+    `accepted_hashes`) are reused, and their orbits serve as the start of the next radius.
+    """
     root_p = Path(root)
-    h = spec.inputs_hash()
-    out = []
-    guess = _guess(orbit0)
-    r_prev = 0.0
-    for r in radii:
-        cid = storage.condition_id(speed, r)
-        done = storage.read_result(root_p, cid, h)
+    hashes = (spec.inputs_hash(), *accepted_hashes)
+    params = spec.params.replace(c=c, damping=spec.damping) if c is not None else None
+    start0 = _guess(orbit0)
+    memo: dict[float, tuple[ApexState, float, float] | None] = {0.0: start0}
+
+    def start_of(r: float) -> tuple[ApexState, float, float] | None:
+        """The orbit (or, if it failed, its own start) of radius r, solved on demand."""
+        if r in memo:
+            return memo[r]
+        path = ladder(r)
+        prev = path[-2] if len(path) > 1 else 0.0
+        guess = start_of(prev)
+        done = storage.read_result(root_p, storage.condition_id(speed, r), hashes) if r in radii else None
         if done is not None:
-            out.append(cid)
-            guess = _guess(done.get("orbit")) or guess
-            r_prev = r if done.get("orbit") else r_prev
-            continue
-        if c is None:
-            gait = tuning_failed(spec, speed, r, "no damping coefficient at this speed")
-        else:
-            params = spec.params.replace(c=c, damping=spec.damping)
-            gait = solve_orbit(params, speed, r, spec.theta_des, spec.config, guess=guess)
-            # continuation: if the jump from the last solved radius is too far, walk there in halves
-            if not gait.ok and guess is not None:
-                g_mid = solve_orbit(params, speed, 0.5 * (r + r_prev), spec.theta_des, spec.config, guess=guess)
-                if g_mid.ok:
-                    gait = solve_orbit(
-                        params,
-                        speed,
-                        r,
-                        spec.theta_des,
-                        spec.config,
-                        guess=(g_mid.apex, g_mid.theta_td, g_mid.theta_vp),
-                    )
-        rec = condition_record(gait, spec, cid, {"c_source": "tuned at r_vp = 0"})
-        storage.write_condition(root_p, cid, rec, gait)
-        out.append(cid)
-        if gait.ok:
-            guess, r_prev = (gait.apex, gait.theta_td, gait.theta_vp), r
-    return out
+            memo[r] = _guess(done.get("orbit")) or guess
+            return memo[r]
+        gait = solve(r, prev, guess)
+        memo[r] = (gait.apex, gait.theta_td, gait.theta_vp) if gait.ok else guess
+        if r in radii:
+            cid = storage.condition_id(speed, r)
+            storage.write_condition(
+                root_p, cid, condition_record(gait, spec, cid, {"c_source": "tuned at r_vp = 0"}), gait
+            )
+        return memo[r]
+
+    def solve(r: float, prev: float, guess: tuple[ApexState, float, float] | None) -> Gait:
+        if params is None:
+            return tuning_failed(spec, speed, r, "no damping coefficient at this speed")
+        gait = solve_orbit(params, speed, r, spec.theta_des, spec.config, guess=guess)
+        if not gait.ok and guess is not None:  # the step from prev is too far: go through the midpoint
+            g_mid = solve_orbit(params, speed, 0.5 * (r + prev), spec.theta_des, spec.config, guess=guess)
+            if g_mid.ok:
+                mid = (g_mid.apex, g_mid.theta_td, g_mid.theta_vp)
+                gait = solve_orbit(params, speed, r, spec.theta_des, spec.config, guess=mid)
+        return gait
+
+    for r in sorted(radii, key=abs):
+        start_of(r)
+    return [storage.condition_id(speed, r) for r in radii]
 
 
-def extras_task(spec: StudySpec, name: str, speed: float, r_vp: float, c: float | None, root: str) -> str:
+def extras_task(
+    spec: StudySpec,
+    name: str,
+    speed: float,
+    r_vp: float,
+    c: float | None,
+    root: str,
+    accepted_hashes: tuple[str, ...] = (),
+) -> str:
     """Comparison gaits the figures need beyond the grid, written to extras/<name>_<id>/ like a condition.
 
     'linear': the linear damper tuned to the same duty factor at r_VP = 0 (Fig. 3);
@@ -162,8 +205,7 @@ def extras_task(spec: StudySpec, name: str, speed: float, r_vp: float, c: float 
     """
     root_p = Path(root)
     cid = f"{name}_{storage.condition_id(speed, r_vp)}"
-    h = spec.inputs_hash()
-    if storage.read_result(root_p, cid, h, folder=storage.EXTRAS_DIR) is not None:
+    if storage.read_result(root_p, cid, (spec.inputs_hash(), *accepted_hashes), folder=storage.EXTRAS_DIR):
         return cid
     if c is None:
         gait = tuning_failed(spec, speed, r_vp, "no damping coefficient at this speed", "-")
