@@ -324,8 +324,10 @@ def test_grf_of_the_env_is_the_constraint_force() -> None:
     sim = env.unwrapped.sim
     checked = 0
     for i in range(400):
-        env.step(np.array([0.1 * math.sin(0.05 * i)], dtype=np.float32))
-        if sim.phase is Phase.STANCE and i % 5 == 0:
+        _, _, terminated, _, _ = env.step(np.array([0.1 * math.sin(0.05 * i)], dtype=np.float32))
+        if terminated:
+            env.reset(seed=i)
+        elif sim.phase is Phase.STANCE and i % 5 == 0:
             d = mujoco.MjData(sim.model)
             mujoco.mj_copyData(d, sim.model, sim.data)  # a native law travels with the copied userdata
             if not sim.native:

@@ -3,6 +3,7 @@ helpers on closed-form inputs, and the whole chain (study -> figures -> report) 
 
 from __future__ import annotations
 
+import csv
 import math
 import shutil
 
@@ -11,16 +12,22 @@ import numpy as np
 import pytest
 
 from tslip_mj.analysis.damping import duty_factor_band
+from tslip_mj.analysis.metrics import cumulative_work, estimate_vp
 from tslip_mj.cli import main
-from tslip_mj.outputs.figures.figures import (
-    RC,
-    cumulative_work,
-    make_figures,
-    stance_phase_pct,
-    stride_from_touchdown,
-    vp_color,
+from tslip_mj.outputs.figures import RC, make_figures, stance_phase_pct, stride_from_touchdown, vp_color
+from tslip_mj.outputs.report import REPORT_HTML, make_report
+from tslip_mj.outputs.report.claim import Claim, verdict
+from tslip_mj.outputs.report.claims import CLAIMS, evaluate_claims
+from tslip_mj.outputs.report.readings import (
+    duty_factor_readings,
+    excursion_decomposition,
+    td_matches,
+    touchdown_readings,
+    vp_estimate_readings,
 )
-from tslip_mj.outputs.report import report as rp
+from tslip_mj.outputs.report.render import markdown_to_html
+from tslip_mj.outputs.report.rows import augment_rows, in_trunk_frame, signed_radius
+from tslip_mj.study.storage import TABLE_COLUMNS, StudyData
 
 SPEEDS = (4.0, 6.0, 8.0, 10.0)
 RADII = (-0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6)
@@ -80,14 +87,14 @@ def changed(rows: list[dict], f) -> list[dict]:
     return out
 
 
-def by_key(claims: list[rp.Claim]) -> dict[str, rp.Claim]:
+def by_key(claims: list[Claim]) -> dict[str, Claim]:
     return {c.key: c for c in claims}
 
 
 # --- every evaluator: data made to pass -----------------------------------------------------------------------
 def test_every_claim_passes_on_paper_like_rows():
-    claims = rp.evaluate_claims(paper_rows())
-    assert len(claims) == len(rp.CLAIMS)
+    claims = evaluate_claims(paper_rows())
+    assert len(claims) == len(CLAIMS)
     bad = [(c.key, c.verdict, c.ours, c.note) for c in claims if c.verdict != "PASS"]
     assert not bad
     c = by_key(claims)
@@ -100,17 +107,17 @@ def test_failed_conditions_and_missing_values_are_skipped():
     rows = paper_rows()
     rows.append({"condition_id": "v12.00_r+0.000", "status": "fell", "reason": "fell", "speed": 12.0, "r_vp": 0.0})
     rows[0] = dict(rows[0], excursion_deg=None)
-    claims = by_key(rp.evaluate_claims(rows))
+    claims = by_key(evaluate_claims(rows))
     assert all(c.verdict == "PASS" for c in claims.values())
     assert claims["b"].count == "11/11"  # the pair that lost its excursion is not counted
 
 
 def test_no_rows_gives_not_applicable_not_a_crash():
-    assert {c.verdict for c in rp.evaluate_claims([])} == {"N/A"}
+    assert {c.verdict for c in evaluate_claims([])} == {"N/A"}
 
 
 def test_verdict_rule():
-    assert [rp.verdict(p, t) for p, t in ((3, 3), (1, 3), (0, 3), (0, 0))] == ["PASS", "PARTLY", "FAIL", "N/A"]
+    assert [verdict(p, t) for p, t in ((3, 3), (1, 3), (0, 3), (0, 0))] == ["PASS", "PARTLY", "FAIL", "N/A"]
 
 
 # --- every evaluator: data made to fail -------------------------------------------------------------------------
@@ -211,7 +218,7 @@ def _flexion_late(r):
     ],
 )
 def test_each_claim_fails_on_data_made_to_fail(key, edit):
-    claim = by_key(rp.evaluate_claims(changed(paper_rows(), edit)))[key]
+    claim = by_key(evaluate_claims(changed(paper_rows(), edit)))[key]
     assert claim.verdict == "FAIL", (claim.ours, claim.note)
     assert claim.passed == 0 and claim.total > 0
 
@@ -221,21 +228,21 @@ def test_partly_when_only_some_agree():
         if r["r_vp"] == 0.6:
             _excursion_falls(r)
 
-    c = by_key(rp.evaluate_claims(changed(paper_rows(), one_radius_falls)))["c1"]
+    c = by_key(evaluate_claims(changed(paper_rows(), one_radius_falls)))["c1"]
     assert (c.verdict, c.count) == ("PARTLY", "5/6")
     assert "DEcreases" in c.note
 
     def excursion_only_small(r):
         r["excursion_deg"] *= 0.5
 
-    m = by_key(rp.evaluate_claims(changed(paper_rows(), excursion_only_small)))["mag"]
+    m = by_key(evaluate_claims(changed(paper_rows(), excursion_only_small)))["mag"]
     assert (m.verdict, m.count) == ("PARTLY", "2/4")
 
     def shallow_dip_at_small_radius(r):  # what the default study shows at r_VP = -0.2 m
         if r["r_vp"] == -0.2:
             r["hip_cum_min_J"], r["hip_cum_min_phase_pct"] = -3.0, 32.0
 
-    h = by_key(rp.evaluate_claims(changed(paper_rows(), shallow_dip_at_small_radius)))["hs"]
+    h = by_key(evaluate_claims(changed(paper_rows(), shallow_dip_at_small_radius)))["hs"]
     assert (h.verdict, h.count) == ("PARTLY", "24/28")
     assert "-0.2" in h.note
 
@@ -245,29 +252,87 @@ def test_touchdown_readings_tell_ground_from_trunk():
         r["theta_td_deg"] -= 10.0
 
     rows = changed(paper_rows(), ten_degrees_flatter)
-    tr = rp.touchdown_readings(rows)
-    assert sum(rp._td_matches(*x) for x in tr["ground"].values()) == 0
-    assert sum(rp._td_matches(*x) for x in tr["theta_L - theta_trunk"].values()) == len(RADII)
+    tr = touchdown_readings(rows)
+    assert sum(td_matches(*x) for x in tr["ground"].values()) == 0
+    assert sum(td_matches(*x) for x in tr["theta_L - theta_trunk"].values()) == len(RADII)
     assert tr["theta_L - theta_trunk"][0.0][1] == pytest.approx(78.0)
 
 
 def test_duty_factor_readings_per_stride_and_per_step():
-    (stride, n1, t1, _), (step, n2, t2, _) = rp.duty_factor_readings(paper_rows())
+    (stride, n1, t1, _), (step, n2, t2, _) = duty_factor_readings(paper_rows())
     assert "stride" in stride and "step" in step
     assert (n1, t1) == (t2, t2) and n2 == 0
 
 
 def test_excursion_decomposition_is_rate_times_contact_time():
-    dec = {r[0]: r for r in rp.excursion_decomposition(paper_rows())}
+    dec = {r[0]: r for r in excursion_decomposition(paper_rows())}
     r, e, w, t, p, *_ = dec[0.6]
     assert e == pytest.approx(2.5) and w == pytest.approx(2.5)
     assert t == pytest.approx(0.14 / 0.2) and p == pytest.approx(w * t)
 
 
 def test_markdown_to_html_renders_tables_and_escapes():
-    out = rp.markdown_to_html("# T\n\n| a | b \\| c |\n|---|---|\n| <x> | **PASS** |\n\n- item `code`\n")
+    md = "# T\n\n| a | b \\| c |\n|---|---|\n| <x> | **PASS** |\n\n- item `code`\n\n![fig](figures/f.png)\n"
+    out = markdown_to_html(md, "Claims <report>")
+    assert out.startswith("<!DOCTYPE html>") and "<title>Claims &lt;report&gt;</title>" in out
     assert "<h1>T</h1>" in out and "<th>b | c</th>" in out
-    assert "&lt;x&gt;" in out and "<b>PASS</b>" in out and "<li>item <code>code</code></li>" in out
+    assert "<td>&lt;x&gt;</td>" in out and "<strong>PASS</strong>" in out and "<li>item <code>code</code></li>" in out
+    assert '<img src="figures/f.png" alt="fig" />' in out and "img{max-width:100%}" in out
+
+
+# --- the report's wording (issue 10) ----------------------------------------------------------------------------
+def write_study(root, rows: list[dict]):
+    """A study folder holding only a results.csv of these rows (no condition folders: no series)."""
+    root.mkdir()
+    with open(root / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=TABLE_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: "" if r.get(k) is None else r[k] for k in TABLE_COLUMNS})
+    return root
+
+
+def test_hip_torque_note_says_at_which_speeds():
+    def below_lower_at_some_speeds(r):  # |r| = 0.2: lower below at every speed; 0.4: at 4 and 6 m/s only
+        if r["r_vp"] == -0.2 or (r["r_vp"] == -0.4 and r["speed"] <= 6.0):
+            r["peak_hip_torque"] = 50.0
+
+    c = by_key(evaluate_claims(changed(paper_rows(), below_lower_at_some_speeds)))["ll"]
+    assert c.note == (
+        "peak hip torque not higher below than above: |r_VP| = 0.2 m at all 4 speeds; "
+        "|r_VP| = 0.4 m at 4, 6 m/s (higher at 8, 10 m/s)"
+    )
+    assert by_key(evaluate_claims(paper_rows()))["ll"].note == ""
+
+
+def test_report_counts_periodic_and_locally_stable_gaits(tmp_path):
+    def two_unstable(r):
+        if r["speed"] == 10.0 and r["r_vp"] in (0.2, 0.4):
+            r["floquet_abs_max"] = 1.002
+
+    rows = changed(paper_rows(), two_unstable)
+    rows.append({"condition_id": "v12.00_r+0.000", "status": "fell", "reason": "fell", "speed": 12.0, "r_vp": 0.0})
+    md = make_report(write_study(tmp_path / "study", rows)).read_text()
+    assert "29 conditions (28 with a periodic gait, 26 of them locally stable: largest |Floquet multiplier| < 1)" in md
+    assert "steady gait" not in md
+    assert "26 of 28 periodic gaits are locally stable" in md
+    assert "Not below 1 (locally unstable with these gains): v10.00_r+0.200, v10.00_r+0.400." in md
+    assert "- v12.00_r+0.000: fell — fell" in md
+
+
+def test_report_says_the_pitch_modes_are_left_out_at_the_com(tmp_path):
+    md = make_report(write_study(tmp_path / "study", paper_rows())).read_text()
+    assert "a multiplier of 1 is expected" not in md
+    assert "At r_VP = 0 the two pitch modes are neutral and left out of the reported multipliers" in md
+    assert "The multipliers shown at r_VP = 0 are those of (y, ẋ, θ_td)." in md
+    assert "No periodic gait is at or above 1." in md
+    assert "None: every condition of the grid has a periodic gait." in md
+    assert "Estimated VP" not in md  # needs the conditions' series
+    html = (tmp_path / "study" / REPORT_HTML).read_text()
+    assert (
+        html.count("<table>") == 6
+        and "<h2>Local stability: largest |Floquet multiplier| of the closed loop</h2>" in html
+    )
 
 
 # --- series helpers on closed-form inputs ------------------------------------------------------------------------
@@ -336,6 +401,31 @@ def test_figures_and_report_from_a_tiny_study(tiny_study, capsys):
     assert (tiny_study / "report.html").read_text().startswith("<!DOCTYPE html>")
 
 
+def test_estimated_vp_above_lands_on_target_in_the_trunk_frame(tiny_study):
+    """The least-squares VP of the GRF lines misses a VP above in the non-rotating CoM frame because that VP
+    turns with the trunk: in the trunk frame the same estimate is the target (and a VP below is the reverse)."""
+    study = StudyData(tiny_study)
+    for r_vp in (0.2, -0.2):
+        cond = study.grid_condition(5.0, r_vp)
+        world = signed_radius(*estimate_vp(cond.series, cond.params, "com"))
+        trunk = signed_radius(*estimate_vp(in_trunk_frame(cond.series), cond.params, "com"))
+        fixed, other = (trunk, world) if r_vp > 0 else (world, trunk)
+        assert fixed == pytest.approx(r_vp, abs=1e-9)
+        assert abs(other - r_vp) > 2e-3
+        assert world == pytest.approx(cond.record["metrics"]["vp_est_r"], abs=1e-12)
+
+
+def test_report_explains_the_estimated_vp(tiny_study):
+    make_report(tiny_study)
+    md = (tiny_study / "report.md").read_text()
+    assert "## Estimated VP: why it misses the target above the CoM" in md
+    assert "lands on the target within 1 mm for 2/2 VP-above conditions" in md
+    assert "the non-rotating estimate does so for 2/2 VP-below conditions" in md
+    assert "accounts for the whole difference" in md
+    (above,) = [x for x in vp_estimate_readings(augment_rows(StudyData(tiny_study))) if x[0] > 0]
+    assert above[1] == "trunk" and all(v > 0.2 + 2e-3 for v in above[2])
+
+
 def test_missing_extras_and_series_do_not_crash(tiny_study, tmp_path):
     root = tmp_path / "copy"
     shutil.copytree(tiny_study, root, ignore=shutil.ignore_patterns("figures", "report.*"))
@@ -346,7 +436,7 @@ def test_missing_extras_and_series_do_not_crash(tiny_study, tmp_path):
     paths = make_figures(root)
     assert len(paths) == 16 and all(p.stat().st_size > 0 for p in paths)
     assert {k: matplotlib.rcParams[k] for k in RC} == before  # the figures' style does not leak
-    assert rp.make_report(root).read_text().count("|") > 20
+    assert make_report(root).read_text().count("|") > 20
 
 
 def test_bad_folder_is_a_clear_error(tmp_path, capsys):

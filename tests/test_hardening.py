@@ -184,6 +184,9 @@ def test_d11_a_truncated_table_gives_a_clear_error(study, tmp_path, capsys) -> N
     for command in ("figures", "report"):
         code, _, err = cli(capsys, command, str(out))
         assert code == 2 and "results.csv: line 3 is cut off or has extra cells; rerun `tslip study`" in err, err
+    (out / "results.csv").write_text(",".join(storage.TABLE_COLUMNS) + "\n")
+    code, _, err = cli(capsys, "report", str(out))
+    assert code == 2 and "results.csv: the table has no rows" in err, err
     code, _, err = cli(capsys, "figures", str(out / "results.csv"))
     assert code == 2 and "is a file, not a study folder" in err
     run_dir = tmp_path / "run"

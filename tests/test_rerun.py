@@ -23,7 +23,7 @@ from tslip_mj.controllers.virtual_point import VirtualPoint
 from tslip_mj import cli
 from tslip_mj.core.params import TSLIPParams
 from tslip_mj.core.sim import SERIES_FIELDS, Simulation
-from tslip_mj.outputs.rerun.logger import (
+from tslip_mj.outputs.rerun import (
     APP_ID,
     RerunLogger,
     SinkOptions,
@@ -36,7 +36,7 @@ from tslip_mj.study.storage import SavedStep
 RUN = ["run", "--speed", "5", "--r-vp", "0.25"]
 STEPS, DECIMATION = 2, 4
 
-# entity paths that every recording of a steady gait must hold (the module docstring's table)
+# entity paths that every recording of a steady gait must hold (the table of tslip_mj.outputs.rerun's docstring)
 ENTITIES = [
     "/info",
     "/world",
@@ -163,6 +163,17 @@ def test_recording_holds_the_documented_entities(runs: tuple[Path, Path]) -> Non
     stores = rc.RrdReader(runs[1])
     assert [s.application_id for s in stores.recordings()] == [APP_ID]
     assert [s.application_id for s in stores.blueprints()] == [APP_ID]  # the default blueprint is shipped inside
+
+
+def test_the_documented_table_lists_every_entity() -> None:
+    import re
+
+    import tslip_mj.outputs.rerun
+
+    doc = tslip_mj.outputs.rerun.__doc__
+    for e in ENTITIES:
+        path = re.sub(r"\d{4}$", "NNNN", e.lstrip("/"))
+        assert f"`{path}`" in doc or f"`.../{path.rsplit('/', 1)[1]}`" in doc, e
 
 
 def test_number_of_logged_steps(runs: tuple[Path, Path]) -> None:

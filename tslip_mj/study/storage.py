@@ -348,6 +348,8 @@ class StudyData:
             raise ValueError(f"{root}: not a study folder (no {TABLE_FILE}); run `tslip study --out {root}` first")
         self.root = root
         self.rows = read_table(table)
+        if not self.rows:
+            raise ValueError(f"{table}: the table has no rows; rerun `tslip study --out {root}` to rebuild it")
         self._cache: dict[tuple[str, str], SavedCondition | None] = {}
 
     @property
