@@ -1,5 +1,6 @@
 """The Gymnasium environments: API checkers, determinism, vector envs, independence, rewards, termination,
-rendering, argument errors, the paper's controller as a policy (same gait as `run_controller`), the PPO smoke run.
+health and dt, rendering, argument errors, the documented arguments, pickling, the paper's controller as a policy
+(same gait as `run_controller`), the PPO smoke run.
 
 Most tests use a 1 ms physics step (the envs' results do not depend on it structurally; it keeps this file
 under a minute); the default 0.2 ms step is checked once.
@@ -13,7 +14,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # effective only if MuJoCo is not imp
 
 import gc
 import importlib.util
+import inspect
 import math
+import pickle
 import subprocess
 import sys
 import warnings
@@ -36,10 +39,13 @@ from tslip_mj.core.params import SimConfig, TSLIPParams
 from tslip_mj.core.sim import Phase, Simulation
 from tslip_mj.envs import HIP_ENV_ID, STEP_ENV_ID
 from tslip_mj.envs.base import ground_reaction_force
+from tslip_mj.envs.hip import TSLIPHipEnv
 from tslip_mj.envs.policies import PaperPolicy, VirtualPointHipPolicy
+from tslip_mj.envs.step import TSLIPStepEnv
 
 FAST = SimConfig(timestep=1e-3)
 ENV_IDS = (HIP_ENV_ID, STEP_ENV_ID)
+ENV_CLASSES = {HIP_ENV_ID: TSLIPHipEnv, STEP_ENV_ID: TSLIPStepEnv}
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -257,6 +263,72 @@ def test_step_env_terminates_on_a_fall_and_on_a_low_hip() -> None:
     )
 
 
+def test_is_healthy_and_terminated_follow_the_episode_end() -> None:
+    """Hopper-v5's properties: `is_healthy` is the state's health, `terminated` the end of the episode."""
+    env = make(HIP_ENV_ID, terminate_when_unhealthy=False)
+    u = env.unwrapped
+    env.reset(seed=0)
+    assert u.is_healthy and not u.terminated
+    for _ in range(1000):
+        _, _, terminated, _, info = env.step(np.ones(1, dtype=np.float32))  # full torque: the trunk falls
+        assert terminated == u.terminated
+        if not u.is_healthy:
+            break
+    assert not u.is_healthy and not u.terminated and info["failure"] == ""  # not terminated: only unhealthy
+    assert not (-1.0 <= u.sim.tmodel.trunk_state(u.sim.data)[2] <= 1.0)
+
+    env = make(HIP_ENV_ID)
+    u = env.unwrapped
+    env.reset(seed=0)
+    for _ in range(1000):
+        _, _, terminated, _, info = env.step(np.ones(1, dtype=np.float32))
+        assert terminated == u.terminated and u.is_healthy == (info["failure"] == "")
+        if terminated:
+            break
+    assert u.terminated and not u.is_healthy
+    env.reset(seed=0)
+    assert u.is_healthy and not u.terminated
+
+    env = make(STEP_ENV_ID, healthy_hip_height=0.99)
+    u = env.unwrapped
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(u.encode_action(math.radians(67.0), 0.0, 0.0, 1.0))
+    assert terminated and u.terminated and not u.is_healthy and info["status"] == "ok"
+    env = make(STEP_ENV_ID)
+    u = env.unwrapped
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(np.array([1.0, 0.0, 0.0, 0.0], dtype=np.float32))  # foot below ground
+    assert terminated and u.terminated and not u.is_healthy and info["status"] == "fell"
+    env.reset(seed=0)
+    _, _, terminated, _, _ = env.step(u.encode_action(math.radians(67.0), 0.0, 0.0, 1.0))
+    assert not terminated and u.is_healthy and not u.terminated
+
+
+def test_hip_env_dt_is_frame_skip_physics_steps() -> None:
+    """dt = frame_skip * timestep exactly, render_fps = round(1/dt); a control step with an event is shorter
+    than dt by less than one timestep per event (the event ends its physics step)."""
+    default = gym.make(HIP_ENV_ID).unwrapped
+    assert default.dt == 10 * SimConfig().timestep == 0.002 and default.metadata["render_fps"] == 500
+    env = make(HIP_ENV_ID, frame_skip=4, target_speed=4.0, damping_c=1000.0, reset_noise_scale=0.0)
+    u = env.unwrapped
+    assert u.dt == 4 * FAST.timestep and u.metadata["render_fps"] == round(1.0 / u.dt) == 250
+    assert env.metadata["render_fps"] == 250  # what RecordVideo reads through the wrappers
+    assert type(TSLIPHipEnv.metadata["render_fps"]) is int and not hasattr(make(STEP_ENV_ID).unwrapped, "dt")
+    policy = VirtualPointHipPolicy(env, VirtualPoint(0.1, math.radians(10.0)), PIDGains())
+    obs, _ = env.reset(seed=0)
+    t, n_events = 0.0, 0
+    for _ in range(200):
+        obs, _, terminated, _, info = env.step(policy(obs))
+        assert not terminated, info["failure"]
+        h, t = info["time"] - t, info["time"]
+        if info["events"]:
+            n_events += 1
+            assert u.dt - len(info["events"]) * FAST.timestep < h < u.dt
+        else:
+            assert h == pytest.approx(u.dt, abs=1e-12)
+    assert n_events >= 6
+
+
 def test_truncation_comes_from_the_registration_only() -> None:
     env = make(STEP_ENV_ID, max_episode_steps=3, reset_noise_scale=0.0, damping_c=1000.0, target_speed=4.0)
     policy = PaperPolicy(env)
@@ -378,8 +450,30 @@ def test_rgb_frames_show_the_runner_and_the_grf() -> None:
 # --- bad arguments ----------------------------------------------------------------------------------------------
 BAD_KWARGS = [
     (ENV_IDS, {"target_speed": 0.0}, "target_speed = 0.0 m/s is out of range: allowed (0, 20] m/s"),
+    (ENV_IDS, {"target_speed": "5"}, "target_speed = '5' must be a number in m/s, not str"),
+    (ENV_IDS, {"theta_des": 1.2}, "theta_des = 1.2 rad is out of range: allowed [-1.0472, 1.0472] rad"),
     (ENV_IDS, {"damping": "quadratic"}, "damping = 'quadratic' is not allowed: choose one of bilinear, linear"),
     (ENV_IDS, {"damping_c": -5.0}, "damping_c = -5.0 N*s/m^2 is out of range: allowed [0, 1e+07] N*s/m^2"),
+    (
+        ENV_IDS,
+        {"target_speed": 15.0},
+        "damping_c = None: speed = 15 m/s has no default bilinear damping: tabulated for [3, 10] m/s; "
+        "pass c explicitly (--c); give damping_c to the environment",
+    ),
+    (ENV_IDS, {"speed_reward_weight": -1.0}, "speed_reward_weight = -1.0 is out of range: allowed [0, 1e+06]"),
+    (ENV_IDS, {"lean_reward_weight": math.nan}, "lean_reward_weight = nan is out of range: allowed [0, 1e+06]"),
+    (ENV_IDS, {"healthy_reward": 1e7}, "healthy_reward = 10000000.0 is out of range: allowed [-1e+06, 1e+06]"),
+    (ENV_IDS, {"healthy_hip_height": 1.5}, "healthy_hip_height = 1.5 m is out of range: allowed [0, 1] m"),
+    (
+        ENV_IDS,
+        {"healthy_angle_range": (-4.0, 1.0)},
+        "healthy_angle_range = (-4.0, 1.0) rad must satisfy -3.14159 <= low <= high <= 3.14159 rad",
+    ),
+    (
+        ENV_IDS,
+        {"exclude_current_positions_from_observation": 1},
+        "exclude_current_positions_from_observation = 1 must be True or False",
+    ),
     (ENV_IDS, {"reset_noise_scale": 1.0}, "reset_noise_scale = 1.0 is out of range: allowed [0, 0.5]"),
     (
         ENV_IDS,
@@ -391,16 +485,37 @@ BAD_KWARGS = [
     (ENV_IDS, {"render_mode": "ansi"}, "render_mode = 'ansi' is not allowed: choose one of rgb_array"),
     (ENV_IDS, {"camera_name": "top"}, "camera_name = 'top' is not allowed: choose one of side"),
     (ENV_IDS, {"width": 4000}, "width = 4000 must be an integer in [16, 1280]"),
+    (ENV_IDS, {"height": 8}, "height = 8 must be an integer in [16, 720]"),
     ((HIP_ENV_ID,), {"frame_skip": 0}, "frame_skip = 0 must be an integer in [1, 1000]"),
+    ((HIP_ENV_ID,), {"frame_skip": 2.0}, "frame_skip = 2.0 must be an integer in [1, 1000]"),
     ((HIP_ENV_ID,), {"max_hip_torque": 0.0}, "max_hip_torque = 0.0 N m is out of range: allowed (0, 5000] N m"),
+    (
+        (HIP_ENV_ID,),
+        {"sim_config": SimConfig(tau_max=100.0)},
+        "max_hip_torque = 300.0 N m exceeds the model's saturation sim_config.tau_max = 100 N m",
+    ),
     ((HIP_ENV_ID,), {"touchdown_action": "yes"}, "touchdown_action = 'yes' must be True or False"),
+    (
+        (HIP_ENV_ID,),
+        {"raibert_gains": (0.0, 0.0, 0.0)},
+        "raibert_gains = (0.0, 0.0, 0.0) must be a tslip_mj.RaibertGains or None",
+    ),
+    ((HIP_ENV_ID,), {"ctrl_cost_weight": -0.1}, "ctrl_cost_weight = -0.1 is out of range: allowed [0, 1e+06]"),
+    ((HIP_ENV_ID,), {"terminate_when_unhealthy": None}, "terminate_when_unhealthy = None must be True or False"),
     ((STEP_ENV_ID,), {"r_vp_range": (-3.0, 0.0)}, "r_vp_range = (-3.0, 0.0) m must satisfy -2 <= low <= high <= 2 m"),
+    (
+        (STEP_ENV_ID,),
+        {"theta_vp_range": (-2.0, 0.0)},
+        "theta_vp_range = (-2.0, 0.0) rad must satisfy -1.5708 <= low <= high <= 1.5708 rad",
+    ),
+    ((STEP_ENV_ID,), {"pid_gains": {"kp": 600.0}}, "pid_gains = {'kp': 600.0} must be a tslip_mj.PIDGains or None"),
     ((STEP_ENV_ID,), {"energy_cost_weight": -1.0}, "energy_cost_weight = -1.0 is out of range: allowed [0, 1e+06]"),
     (
         (STEP_ENV_ID,),
         {"record_series": False},
         "record_series = False: energy_cost_weight > 0 needs the recorded step (hip work)",
     ),
+    ((STEP_ENV_ID,), {"record_series": "yes"}, "record_series = 'yes' must be True or False"),
 ]  # fmt: skip
 
 
@@ -413,6 +528,52 @@ def test_bad_kwargs_raise_clear_errors(env_id: str, kwargs: dict, message: str) 
     with pytest.raises(ValueError) as err:
         gym.make(env_id, **kwargs)
     assert str(err.value) == message
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_keyword_argument_has_a_bad_value_test(env_id: str) -> None:
+    tested = {name for ids, kw, _ in BAD_KWARGS if env_id in ids for name in kw}
+    assert tested == set(inspect.signature(ENV_CLASSES[env_id]).parameters)
+
+
+# --- the documented arguments and pickling -------------------------------------------------------------------------
+def _arguments_table(cls: type) -> dict[str, str]:
+    """Parameter -> Default cell of the "## Arguments" table of the class docstring."""
+    doc = inspect.getdoc(cls)
+    section = doc.split("## Arguments", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split("|")[1:-1] for line in section.splitlines() if line.startswith("| `")]
+    return {name.strip().strip("`"): default.strip().strip("`") for name, _, default, *_ in rows}
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_arguments_table_lists_every_keyword_argument_with_its_default(env_id: str) -> None:
+    cls = ENV_CLASSES[env_id]
+    params = inspect.signature(cls).parameters
+    table = _arguments_table(cls)
+    assert list(table) == list(params)  # every argument, in the signature's order
+    for name, default in table.items():
+        assert eval(default, {"radians": math.radians}) == params[name].default, name
+    doc = inspect.getdoc(cls)
+    for section in ("## Description", "## Action Space", "## Observation Space", "## Rewards", "## Starting State"):
+        assert section in doc
+    assert "## Episode End" in doc and "## Version History\n* v0: first version" in doc
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pickled_env_resets_to_the_same_observation(env_id: str) -> None:
+    """EzPickle: the env pickles by its constructor arguments; the copy is a new env with its own simulation."""
+    env = make(env_id, target_speed=4.0, damping_c=1000.0, reset_noise_scale=0.02).unwrapped
+    assert set(env._ezpickle_kwargs) == set(inspect.signature(type(env)).parameters)
+    env.reset(seed=1)
+    env.step(np.zeros(env.action_space.shape, dtype=np.float32))  # the state is not pickled
+    copy = pickle.loads(pickle.dumps(env))
+    assert type(copy) is type(env) and copy.sim is not env.sim and copy.sim.data is not env.sim.data
+    assert copy.target_speed == 4.0 and copy.sim.params.c == 1000.0 and copy.sim.config == FAST
+    a, info_a = env.reset(seed=7)
+    b, info_b = copy.reset(seed=7)
+    assert np.array_equal(a, b) and info_a == info_b
+    action = np.full(env.action_space.shape, 0.1, dtype=np.float32)
+    assert np.array_equal(env.step(action)[0], copy.step(action)[0])
 
 
 # --- the PPO script -----------------------------------------------------------------------------------------------

@@ -80,6 +80,11 @@ def active_path() -> str | None:
     return None
 
 
+def native_installed() -> bool:
+    """True when MuJoCo calls the native route now (compiled code may then step without the GIL)."""
+    return _native_cb is not None and mujoco.get_mjcb_control() is _native_cb.control_ctypes
+
+
 def ensure_installed() -> None:
     """Install the right route (cheap; called before stepping): native when every law allows it."""
     with CALLBACK_LOCK:

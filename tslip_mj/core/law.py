@@ -180,6 +180,12 @@ class StanceLaw:
             self._userdata[layout.S_EXT_ON] = 0.0 if value is None else 1.0
             self._userdata[layout.S_TAU_EXT] = 0.0 if value is None else value
 
+    def configure(self, vp: VirtualPoint, pid: PIDGains | None, theta_des: float, pid_integral: float) -> None:
+        """Set the hip law of a step at once (one write of the userdata settings)."""
+        self._vp, self._pid, self._theta_des = vp, pid, float(theta_des)
+        self._pid_integral = float(pid_integral)
+        self._sync()
+
     @property
     def native(self) -> bool:
         """True when this law's settings are in its data's userdata (the native callbacks can run it)."""

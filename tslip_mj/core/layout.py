@@ -19,6 +19,7 @@ TRUNK_BODY = "trunk"
 THIGH_BODY = "thigh"
 SHANK_BODY = "shank"
 ANCHOR_BODY = "anchor"
+GROUND_NEAR_BODY, GROUND_FAR_BODY = "ground_near", "ground_far"  # mocap boxes that draw the ground
 JOINT_X, JOINT_Z, JOINT_PITCH = "trunk_x", "trunk_z", "trunk_pitch"
 JOINT_HIP, JOINT_LEG = "hip", "leg_length"
 SITE_COM, SITE_HIP, SITE_FOOT, SITE_ANCHOR = "com", "hip", "foot", "anchor"

@@ -8,7 +8,6 @@ leg states as named tuples.
 from __future__ import annotations
 
 import ctypes
-import math
 import threading
 from dataclasses import dataclass
 from importlib import resources
@@ -18,10 +17,13 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from . import kinematics
 from .layout import (
     ACTUATOR_HIP,
     ANCHOR_BODY,
     EQUALITY_STANCE,
+    GROUND_FAR_BODY,
+    GROUND_NEAR_BODY,
     JOINT_HIP,
     JOINT_LEG,
     JOINT_PITCH,
@@ -36,6 +38,25 @@ from .layout import (
     USERDATA_SIZE,
 )
 from .params import SimConfig, TSLIPParams
+
+# MuJoCo stages this model does not use: no contacts (the stance foot is a connect constraint), no limits, no
+# friction loss, no sensors, no joint damping (the damper is the passive callback), one equality (no islands).
+_D = mujoco.mjtDisableBit
+UNUSED_STAGES = int(
+    _D.mjDSBL_CONTACT
+    | _D.mjDSBL_FRICTIONLOSS
+    | _D.mjDSBL_LIMIT
+    | _D.mjDSBL_MIDPHASE
+    | _D.mjDSBL_FILTERPARENT
+    | _D.mjDSBL_EULERDAMP
+    | _D.mjDSBL_SENSOR
+    | _D.mjDSBL_NATIVECCD
+    | _D.mjDSBL_MULTICCD
+    | _D.mjDSBL_CLAMPCTRL
+    | _D.mjDSBL_ISLAND
+    | _D.mjDSBL_DAMPER
+)
+SPRING_BIT = int(_D.mjDSBL_SPRING)  # set in flight: the massless leg at rest length carries no force there
 
 _INTEGRATORS = {
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -59,7 +80,7 @@ def build_spec(params: TSLIPParams, config: SimConfig) -> mujoco.MjSpec:
     spec.option.timestep = config.timestep
     spec.option.integrator = _INTEGRATORS[config.integrator]
     spec.option.gravity = [0.0, 0.0, -params.g]
-    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    spec.option.disableflags |= UNUSED_STAGES  # bit-identical results, about 0.8x the cost of a step
 
     trunk = spec.body(TRUNK_BODY)
     trunk.mass = params.m
@@ -152,6 +173,8 @@ class Ids:
     act_hip: int
     eq_stance: int
     mocap_anchor: int
+    mocap_ground_near: int
+    mocap_ground_far: int
     site_foot: int
     site_hip: int
     site_com: int
@@ -179,6 +202,8 @@ def lookup_ids(model: mujoco.MjModel) -> Ids:
         act_hip=model.actuator(ACTUATOR_HIP).id,
         eq_stance=model.equality(EQUALITY_STANCE).id,
         mocap_anchor=int(model.body_mocapid[anchor.id]),
+        mocap_ground_near=int(model.body_mocapid[model.body(GROUND_NEAR_BODY).id]),
+        mocap_ground_far=int(model.body_mocapid[model.body(GROUND_FAR_BODY).id]),
         site_foot=model.site(SITE_FOOT).id,
         site_hip=model.site(SITE_HIP).id,
         site_com=model.site(SITE_COM).id,
@@ -222,7 +247,7 @@ class TSLIPModel:
         self.model = build_model(params, self.config)
         self.ids = lookup_ids(self.model)
         # The trunk body frame starts at (0, 0, l0 + r_hc); slide joints measure from there.
-        self._z0 = params.l0 + params.r_hc
+        self.z0 = params.l0 + params.r_hc
 
     # --- trunk -------------------------------------------------------------------------------------------
     def trunk_state(self, data: mujoco.MjData) -> TrunkState:
@@ -230,7 +255,7 @@ class TSLIPModel:
         i, q, v = self.ids, data.qpos, data.qvel
         return TrunkState(
             float(q[i.qx]),
-            float(q[i.qz]) + self._z0,
+            float(q[i.qz]) + self.z0,
             float(q[i.qpitch]),
             float(v[i.vx]),
             float(v[i.vz]),
@@ -241,12 +266,11 @@ class TSLIPModel:
         self, data: mujoco.MjData, x: float, y: float, theta: float, vx: float, vy: float, omega: float
     ) -> None:
         i = self.ids
-        data.qpos[i.qx], data.qpos[i.qz], data.qpos[i.qpitch] = x, y - self._z0, theta
+        data.qpos[i.qx], data.qpos[i.qz], data.qpos[i.qpitch] = x, y - self.z0, theta
         data.qvel[i.vx], data.qvel[i.vz], data.qvel[i.vpitch] = vx, vy, omega
 
     def hip_position(self, x: float, y: float, theta: float) -> tuple[float, float]:
-        r = self.params.r_hc
-        return x + r * math.sin(theta), y - r * math.cos(theta)
+        return kinematics.hip_position(x, y, theta, self.params.r_hc)
 
     # --- leg ---------------------------------------------------------------------------------------------
     def leg_state(self, data: mujoco.MjData) -> LegState:
@@ -270,8 +294,7 @@ class TSLIPModel:
     def foot_position(self, data: mujoco.MjData) -> tuple[float, float]:
         """Foot from the kinematic chain (not from the constraint anchor)."""
         trunk, leg = self.trunk_state(data), self.leg_state(data)
-        hx, hy = self.hip_position(trunk.x, trunk.y, trunk.theta)
-        return hx + leg.l * math.sin(leg.psi), hy - leg.l * math.cos(leg.psi)
+        return kinematics.foot_position(trunk.x, trunk.y, trunk.theta, self.params.r_hc, leg.l, leg.psi)
 
     def pin_foot(self, data: mujoco.MjData) -> tuple[float, float]:
         """Touch-down: anchor the foot where it is and give the leg joints the rates of a fixed foot."""
@@ -280,19 +303,34 @@ class TSLIPModel:
         data.mocap_pos[i.mocap_anchor] = [fx, 0.0, fy]
         data.eq_active[i.eq_stance] = 1
         x, y, th, vx, vy, om = self.trunk_state(data)
-        hx, hy = self.hip_position(x, y, th)
-        r = self.params.r_hc
-        vhx, vhy = vx + r * math.cos(th) * om, vy + r * math.sin(th) * om
-        l = self.leg_state(data).l
-        ex, ey = (hx - fx) / l, (hy - fy) / l  # foot -> hip
-        ldot = vhx * ex + vhy * ey
-        psi_dot = (ex * vhy - ey * vhx) / l  # rate of the foot->hip direction equals that of the leg
+        ldot, psi_dot = kinematics.pinned_leg_rates(
+            x, y, th, vx, vy, om, self.params.r_hc, self.leg_state(data).l, fx, fy
+        )
         data.qvel[i.vleg] = ldot
         data.qvel[i.vhip] = psi_dot - om
         return fx, fy
 
     def release_foot(self, data: mujoco.MjData) -> None:
         data.eq_active[self.ids.eq_stance] = 0
+
+    def set_leg_spring(self, on: bool) -> None:
+        """The leg spring acts in stance only: in flight the massless leg is at rest length and carries nothing,
+        but MuJoCo's leg joints would couple the spring to the trunk inside an RK4 step."""
+        if on:
+            self.model.opt.disableflags &= ~SPRING_BIT
+        else:
+            self.model.opt.disableflags |= SPRING_BIT
+
+    @property
+    def ground_half_length(self) -> float:
+        """m: how far each ground box reaches from its centre."""
+        return float(self.model.geom(GROUND_NEAR_BODY).size[0])
+
+    def place_ground(self, data: mujoco.MjData, x_edge: float, level_near: float, level_far: float) -> None:
+        """Draw the ground: the level `level_near` up to x_edge and `level_far` beyond (the two ground boxes)."""
+        half = self.model.geom(GROUND_NEAR_BODY).size
+        data.mocap_pos[self.ids.mocap_ground_near] = [x_edge - half[0], 0.0, level_near - half[2]]
+        data.mocap_pos[self.ids.mocap_ground_far] = [x_edge + half[0], 0.0, level_far - half[2]]
 
     def anchor_position(self, data: mujoco.MjData) -> tuple[float, float]:
         p = data.mocap_pos[self.ids.mocap_anchor]

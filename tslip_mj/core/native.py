@@ -9,31 +9,27 @@ tag, untouched. Because the settings are part of `mjSTATE_INTEGRATION`, `mj_getS
 
 The law itself is not written here: the kernels call `tslip_mj.core.law.stance_forces` and `damper_force` (and
 through them the controllers' `vp_torque`, `pid_hip_torque`, `saturate`), the same plain functions the Python
-`StanceLaw` calls, compiled by numba (`register_jitable`). Same operations in the same order, no fast-math, so
+`StanceLaw` calls, compiled by numba (`tslip_mj.core.jit`). Same operations in the same order, no fast-math, so
 both paths give the same bits (checked by tests/test_native.py).
 
 Field addresses are never hard-coded: the byte offsets of `qpos`, `qvel`, `ctrl`, `qfrc_passive` and `userdata`
 inside mjData, and of `nuserdata` inside mjModel, come from the struct declarations of `mujoco.introspect`
 (`tslip_mj.core.cstruct`) and are checked against the Python bindings for every bound data (`check_data`).
-numba is imported and the callbacks compiled on first use (once per process; the kernels are cached on disk,
-in a cache folder keyed by the source of every function they inline).
+The kernels are compiled on first use and cached on disk (`tslip_mj.core.jit`); the cfunc wrappers, which hold the
+offsets as constants, are compiled once per process.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import inspect
 import threading
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from ..controllers import pid as _pid
-from ..controllers import virtual_point as _vp
 from . import cstruct, law
+from .jit import jit
 from .layout import (
     MAGIC,
     S_ACT,
@@ -73,9 +69,6 @@ from .layout import (
 )
 
 _DATA_FIELDS = ("qpos", "qvel", "ctrl", "qfrc_passive", "userdata")
-# the plain functions the kernels inline, in dependency order (leaves first)
-_LAW_FUNCTIONS = (_pid.saturate, _pid.pid_hip_torque, _pid.vp_pid_split, _vp.vp_position, _vp.vp_torque)
-_LAW_FUNCTIONS += (law.damper_force, law.stance_forces)
 
 __all__ = ["NativeCallbacks", "NativeUnavailable", "Offsets", "check_data", "compiled", "native_calls"]
 
@@ -131,13 +124,10 @@ def check_data(offsets: Offsets, model: mujoco.MjModel, data: mujoco.MjData) -> 
 
 
 # --- the kernels: read the settings from userdata, call the shared law -----------------------------------------
-def _control_kernel(ud: np.ndarray, q: np.ndarray, v: np.ndarray, ctrl: np.ndarray) -> None:
-    """StanceLaw.control: hip torque (VP + optional PID, or the external one; saturated) into ctrl; zero in flight."""
-    act = int(ud[S_ACT])
-    if ud[S_STANCE] == 0.0:
-        ctrl[act] = 0.0
-        return
-    _, _, tau_vp, tau_pid = law.stance_forces(
+@jit
+def forces_from_userdata(ud: np.ndarray, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float]:
+    """`law.stance_forces` with the settings a `StanceLaw` keeps in userdata: (f_spring, f_damper, tau_vp, tau_pid)."""
+    return law.stance_forces(
         ud[S_K],
         ud[S_C],
         ud[S_L0],
@@ -162,10 +152,21 @@ def _control_kernel(ud: np.ndarray, q: np.ndarray, v: np.ndarray, ctrl: np.ndarr
         ud[S_EXT_ON] != 0.0,
         ud[S_TAU_EXT],
     )
+
+
+@jit
+def control_kernel(ud: np.ndarray, q: np.ndarray, v: np.ndarray, ctrl: np.ndarray) -> None:
+    """StanceLaw.control: hip torque (VP + optional PID, or the external one; saturated) into ctrl; zero in flight."""
+    act = int(ud[S_ACT])
+    if ud[S_STANCE] == 0.0:
+        ctrl[act] = 0.0
+        return
+    _, _, tau_vp, tau_pid = forces_from_userdata(ud, q, v)
     ctrl[act] = tau_vp + tau_pid
 
 
-def _passive_kernel(ud: np.ndarray, q: np.ndarray, v: np.ndarray, qfrc_passive: np.ndarray) -> None:
+@jit
+def passive_kernel(ud: np.ndarray, q: np.ndarray, v: np.ndarray, qfrc_passive: np.ndarray) -> None:
     """StanceLaw.passive: the leg damper added to qfrc_passive; nothing in flight."""
     if ud[S_STANCE] == 0.0:
         return
@@ -174,44 +175,11 @@ def _passive_kernel(ud: np.ndarray, q: np.ndarray, v: np.ndarray, qfrc_passive: 
     qfrc_passive[vleg] += law.damper_force(l0 + q[int(ud[S_QLEG])], v[vleg], ud[S_C], l0, ud[S_BILINEAR] != 0.0)
 
 
-def _source_digest() -> str:
-    """Digest of the source of everything the kernels compile: a cache folder per version of the law."""
-    h = hashlib.sha256()
-    for fn in (*_LAW_FUNCTIONS, _control_kernel, _passive_kernel):
-        h.update(inspect.getsource(fn).encode())
-    h.update(Path(__file__).read_bytes())
-    return h.hexdigest()[:16]
-
-
-def _njit_cached(numba, fn):
-    """numba.njit(cache=True) with the cache in a folder named after the law's source digest.
-
-    numba checks only the source file of the cached function itself; the kernels inline functions of other
-    modules, so a change there must not find a stale cache: each version of the law gets its own folder.
-    """
-    config = numba.config
-    base = getattr(config, "CACHE_DIR", "") or str(Path.home() / ".cache" / "tslip_mj" / "numba")
-    old = config.CACHE_DIR
-    config.CACHE_DIR = str(Path(base) / f"law-{_source_digest()}")
-    try:
-        return numba.njit(cache=True, error_model="numpy")(fn)  # the cache locator is chosen here
-    finally:
-        config.CACHE_DIR = old
-
-
 def _build(offsets: Offsets) -> NativeCallbacks:
     """Compile the kernels and the two cfunc wrappers that find the arrays."""
-    try:
-        import numba
-        from numba import carray, types
-        from numba.extending import intrinsic, register_jitable
-    except ImportError as e:  # pragma: no cover - numba is a dependency
-        raise NativeUnavailable(f"numba is not importable ({e})") from None
-
-    for fn in _LAW_FUNCTIONS:  # the shared plain functions become callable from compiled code
-        register_jitable(fn)
-    control_kernel = _njit_cached(numba, _control_kernel)
-    passive_kernel = _njit_cached(numba, _passive_kernel)
+    import numba
+    from numba import carray, types
+    from numba.extending import intrinsic
 
     @intrinsic
     def as_f64_ptr(typingctx, addr):

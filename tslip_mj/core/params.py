@@ -79,6 +79,7 @@ class SimConfig:
     event_tol: float = 1e-10  # s, width of the bracket that locates touch-down, take-off and apex
     max_step_time: float = 3.0  # s, an apex-to-apex step longer than this is reported as a failure
     native: bool = True  # run the stance law as compiled callbacks (tslip_mj.core.native) when available
+    native_machine: bool = True  # and the hybrid machine (steps, events) as compiled code (tslip_mj.core.machine)
 
     def __post_init__(self) -> None:
         _store(self, "timestep", check_range("timestep", self.timestep, 1e-6, 1e-2, "s"))
@@ -94,6 +95,7 @@ class SimConfig:
         _store(self, "event_tol", check_range("event_tol", self.event_tol, 1e-15, 1e-3, "s"))
         _store(self, "max_step_time", check_range("max_step_time", self.max_step_time, 0.01, 100.0, "s"))
         _store(self, "native", check_bool("native", self.native))
+        _store(self, "native_machine", check_bool("native_machine", self.native_machine))
 
     def replace(self, **changes: object) -> SimConfig:
         return dataclasses.replace(self, **changes)

@@ -14,11 +14,9 @@ not to the step grid.
 
 from __future__ import annotations
 
-import enum
 import math
 import weakref
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -26,54 +24,29 @@ import numpy as np
 from ..controllers.pid import PIDGains, PIDState
 from ..controllers.state import ApexState
 from ..controllers.virtual_point import VirtualPoint
-from . import callbacks
+from . import callbacks, machine_kernels
+from .hybrid import (
+    DIVERGED_SPEED,
+    FALL_HIP_HEIGHT,
+    FALL_PITCH,
+    HEALTH_CHECK_EVERY,
+    LOCATE_MAX_ITER,
+    RISER_TOL,
+    STEP_EPS,
+    Phase,
+    StepResult,
+    fail_reason,
+)
 from .law import StanceLaw
+from .machine import NativeMachine
 from .model import TSLIPModel
 from .params import SimConfig, TSLIPParams
 from .series import SERIES_FIELDS
 from .status import Status
-
-# Health limits of a step: beyond them the runner has fallen or the integration has diverged.
-FALL_PITCH = math.radians(80.0)  # rad, |trunk pitch| beyond which the trunk has fallen over
-FALL_HIP_HEIGHT = 0.3  # of l0: a hip lower than this has collapsed
-DIVERGED_SPEED = 1e3  # m/s and rad/s: velocities beyond this mean the integration diverged
-HEALTH_CHECK_EVERY = 8  # physics steps between health checks (a fall takes far longer than 8 steps)
-LOCATE_MAX_ITER = 100  # false-position iterations per event (the bracket shrinks to event_tol in far fewer)
+from .terrain import Terrain, ground_height
 
 SampleHook = Callable[["Simulation", tuple[float, ...]], None]
 """Called as hook(sim, row) after every recorded sample (a side channel such as Rerun)."""
-
-
-class Phase(enum.Enum):
-    DESCENT = "descent"  # flight after apex, looking for touch-down
-    STANCE = "stance"
-    ASCENT = "ascent"  # flight after take-off, looking for apex
-
-
-@dataclass
-class StepResult:
-    """Outcome of one apex-to-apex step."""
-
-    status: Status
-    reason: str
-    start: ApexState
-    end: ApexState | None
-    theta_td: float  # rad, touch-down angle used
-    vp: VirtualPoint
-    t_td: float = math.nan  # s, from the start apex
-    t_to: float = math.nan
-    t_end: float = math.nan
-    mean_theta: float = math.nan  # rad, time mean over the step
-    td_foot_x: float = math.nan  # m, world
-    series: dict[str, np.ndarray] | None = None
-    events: list[tuple[float, str]] = field(default_factory=list)
-    # recorded steps: row of `series` at each event, on the side of the phase it starts (touch-down: the first
-    # stance sample; take-off: the first flight sample; apex: the last sample)
-    event_rows: dict[str, int] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return self.status is Status.OK
 
 
 class Simulation:
@@ -100,6 +73,37 @@ class Simulation:
         self._theta_integral = 0.0
         self.time = 0.0
         self.failure: tuple[Status, str] | None = None  # why advance() returned "fail"
+        self.terrain = Terrain()
+        self._edges, self._heights = self.terrain.arrays()
+        # the hybrid machine in compiled code, or None: the Python machine below (the readable reference)
+        self._machine: NativeMachine | None = None
+        if self.native and self.config.native_machine:
+            self._machine = NativeMachine(self)
+
+    # --- the ground -----------------------------------------------------------------------------------------
+    def set_terrain(self, terrain: Terrain) -> None:
+        """The ground from now on (flat by default); the ground boxes of the scene are placed to show it."""
+        if not isinstance(terrain, Terrain):
+            raise ValueError(f"terrain = {terrain!r} must be a tslip_mj.core.terrain.Terrain")
+        self.terrain = terrain
+        self._edges, self._heights = terrain.arrays()
+        if self._machine is not None:
+            self._machine.set_terrain(self._edges, self._heights)
+        self.show_ground(float(self.data.qpos[self.tmodel.ids.qx]))
+
+    def ground_height(self, x: float) -> float:
+        """Height of the ground (m) at x."""
+        return ground_height(x, self._edges, self._heights, self._edges.size)
+
+    def show_ground(self, x: float) -> None:
+        """Place the scene's two ground boxes: the level at x up to the next edge ahead of x, and the one after."""
+        e, h = self._edges, self._heights
+        i = int(np.searchsorted(e, x, side="right"))  # edges at or before x: i
+        near = h[i - 1] if i > 0 else 0.0
+        if i < e.size:
+            self.tmodel.place_ground(self.data, float(e[i]), float(near), float(h[i]))
+        else:  # no edge ahead: the near box reaches beyond the view both ways
+            self.tmodel.place_ground(self.data, x + self.tmodel.ground_half_length, float(near), float(near))
 
     # --- state -------------------------------------------------------------------------------------------
     def reset(self, apex: ApexState, theta_td: float) -> None:
@@ -109,11 +113,13 @@ class Simulation:
         self.tmodel.set_trunk_state(self.data, apex.x, apex.y, apex.theta, apex.x_dot, 0.0, apex.theta_dot)
         self._psi_flight = math.pi / 2 - theta_td
         self.tmodel.place_leg(self.data, self._psi_flight)
+        self.tmodel.set_leg_spring(False)
         self._g_start = None
         self.law.stance = False
         self.phase = Phase.DESCENT
         self.time = 0.0
         self.data.time = 0.0
+        self.show_ground(apex.x)
 
     def apex_state(self) -> ApexState:
         x, y, th, vx, _, om = self.tmodel.trunk_state(self.data)
@@ -121,7 +127,9 @@ class Simulation:
 
     # --- event functions (analytic in qpos/qvel, valid right after a step) --------------------------------
     def _foot_height(self) -> float:
-        return self.tmodel.foot_position(self.data)[1]
+        """Height of the foot above the ground under it."""
+        fx, fy = self.tmodel.foot_position(self.data)
+        return fy - ground_height(fx, self._edges, self._heights, self._edges.size)
 
     def _vy(self) -> float:
         return float(self.data.qvel[self.tmodel.ids.vz])
@@ -133,15 +141,19 @@ class Simulation:
         l, ldot, _, _ = self.tmodel.leg_state(self.data)
         return self.params.k * (self.params.l0 - l) + self.law.damper_force(l, ldot)
 
+    def _takeoff_margin(self) -> float:
+        """> 0 while the leg pushes and is shorter than l0; take-off is its first crossing of zero (the leg back at
+        l0, or the axial force at zero: whichever comes first)."""
+        return min(-self._leg_extension(), self._axial_force())
+
     # --- stepping ----------------------------------------------------------------------------------------
     def _after_step(self) -> None:
         if self.phase is not Phase.STANCE:
             self.tmodel.place_leg(self.data, self._psi_flight)
 
-    def _physics_step(self, dt: float | None = None) -> None:
-        """One mj_step of the configured timestep, or of a shorter dt (event location; restored after)."""
-        if dt is not None:
-            self.model.opt.timestep = dt
+    def _physics_step(self, dt: float) -> None:
+        """One mj_step of length dt (the model's timestep is set to it; `_locate` and `advance` restore it)."""
+        self.model.opt.timestep = dt
         mujoco.mj_step(self.model, self.data)
         self._after_step()
 
@@ -207,9 +219,10 @@ class Simulation:
         x, y, th, vx, vy, om = self.tmodel.trunk_state(self.data)
         if abs(th) > FALL_PITCH:
             return Status.FELL, f"trunk pitched to {math.degrees(th):.1f} deg (limit {math.degrees(FALL_PITCH):g} deg)"
-        hip_y = self.tmodel.hip_position(x, y, th)[1]
-        if hip_y < FALL_HIP_HEIGHT * self.params.l0:
-            return Status.FELL, f"hip dropped to {hip_y:.3f} m (limit {FALL_HIP_HEIGHT:g}*l0)"
+        hip_x, hip_y = self.tmodel.hip_position(x, y, th)
+        hip_above = hip_y - ground_height(hip_x, self._edges, self._heights, self._edges.size)
+        if hip_above < FALL_HIP_HEIGHT * self.params.l0:
+            return Status.FELL, f"hip dropped to {hip_above:.3f} m above the ground (limit {FALL_HIP_HEIGHT:g}*l0)"
         return None
 
     def set_touchdown_angle(self, theta_td: float) -> None:
@@ -236,20 +249,31 @@ class Simulation:
         self, vp: VirtualPoint, pid: PIDGains | None = None, theta_des: float = 0.0, pid_state: PIDState | None = None
     ) -> None:
         """Settings of the stance hip torque: VP target, optional PID (gains, desired pitch, integral state)."""
-        law = self.law
-        law.vp, law.pid, law.theta_des = vp, pid, theta_des
         self._pid_state = pid_state if pid is not None else None
-        law.pid_integral = pid_state.integral if pid_state is not None else 0.0
+        self.law.configure(vp, pid, theta_des, pid_state.integral if pid_state is not None else 0.0)
 
-    def advance(self) -> tuple[float, str | None]:
-        """One physics step; an event inside it ends the step at the event.
+    def advance(self, max_h: float | None = None) -> tuple[float, str | None]:
+        """One physics step (of the configured timestep, or of max_h if that is shorter); an event inside it ends
+        the step at the event.
 
         Returns (h, event): the time advanced and "touchdown", "takeoff", "apex", "no_apex", None, or "fail"
         when the hybrid model cannot go on (`failure` says why: a foot below the ground in descent, a touch-down
-        with the leg lengthening). After "apex" the next descent begins with the leg at the commanded angle.
+        with the leg lengthening, a foot that met the face of a step). After "apex" the next descent begins with
+        the leg at the commanded angle.
         """
-        tm, d, dt = self.tmodel, self.data, self.config.timestep
+        if self._machine_ready():
+            return self._machine.advance(max_h)
+        return self._advance_python(max_h)
+
+    def _machine_ready(self) -> bool:
+        """The native machine may run: it exists, and the native callbacks are installed (with a Python law in
+        the process every simulation runs the Python route, whose callbacks need the Python machine)."""
+        return self._machine is not None and callbacks.native_installed()
+
+    def _advance_python(self, max_h: float | None = None) -> tuple[float, str | None]:
+        tm, d = self.tmodel, self.data
         ids = tm.ids
+        dt = self.config.timestep if max_h is None or max_h >= self.config.timestep else max_h
         th_a = float(d.qpos[ids.qpitch])
         mujoco.mj_getState(self.model, d, self._saved, self._sig)
         event = None
@@ -259,12 +283,16 @@ class Simulation:
         if self.phase is Phase.DESCENT:
             g0 = g_start[0] if g_start is not None else self._foot_height()
             if g0 <= 0.0:  # only a caller that moved the leg or the trunk by hand gets here
-                self.failure = (Status.FELL, f"foot {-g0:.4f} m below the ground in descent: no touch-down")
+                self.failure = (Status.FELL, fail_reason("foot_below", g0))
                 return 0.0, "fail"
-            self._physics_step()
+            self._physics_step(dt)
             g1 = self._foot_height()
             if g1 <= 0.0:
                 h = self._locate(self._foot_height, g0, g1, dt)
+                gap = self._foot_height()
+                if gap < -RISER_TOL:  # the ground jumped under the foot: it met the riser of a step
+                    self._fail_at(h, fail_reason("riser", gap))
+                    return h, "fail"
                 if self._before_switch is not None:
                     self.time += h  # the last flight sample, at the touch-down instant
                     self._before_switch()
@@ -273,45 +301,29 @@ class Simulation:
                 ldot = float(d.qvel[ids.vleg])
                 if ldot > 0.0:  # the hip moves away from the foot: the leg would pull on the ground
                     tm.release_foot(d)
-                    self.time += h
-                    d.time = self.time
-                    self.failure = (
-                        Status.FELL,
-                        f"touch-down with the leg lengthening at {ldot:.3g} m/s (the hip moves away from the "
-                        "foot): no stance",
-                    )
+                    self._fail_at(h, fail_reason("lengthening", ldot))
                     return h, "fail"
+                tm.set_leg_spring(True)
                 self.law.stance = True
                 self.phase = Phase.STANCE
                 event = "touchdown"
             else:
                 self._g_start = (g1,)
         elif self.phase is Phase.STANCE:
-            if g_start is not None:
-                e0, f0 = g_start
-            else:
-                e0, f0 = self._leg_extension(), self._axial_force()
-            self._physics_step()
-            e1, f1 = self._leg_extension(), self._axial_force()
-            cand = []
-            if e0 < 0.0 <= e1:
-                cand.append((self._locate(self._leg_extension, e0, e1, dt), self._leg_extension, e0, e1))
-            if f0 > 0.0 >= f1:
-                cand.append((self._locate(self._axial_force, f0, f1, dt), self._axial_force, f0, f1))
-            if cand:
-                cand.sort(key=lambda c: c[0])
-                if len(cand) > 1:  # the later one was located last: go back to the earlier
-                    self._locate(*cand[0][1:], dt)
-                h = cand[0][0]
+            g0 = g_start[0] if g_start is not None else self._takeoff_margin()
+            self._physics_step(dt)
+            g1 = self._takeoff_margin()
+            if g0 > 0.0 >= g1:
+                h = self._locate(self._takeoff_margin, g0, g1, dt)
                 event = "takeoff"
             else:
-                self._g_start = (e1, f1)
+                self._g_start = (g1,)
             if self._pid_state is not None:
                 self._pid_state.accumulate(self.law.theta_des, th_a, float(d.qpos[ids.qpitch]), h)
                 self.law.pid_integral = self._pid_state.integral
         else:  # ASCENT
             g0 = g_start[0] if g_start is not None else self._vy()
-            self._physics_step()
+            self._physics_step(dt)
             g1 = self._vy()
             if g1 <= 0.0:
                 h = self._locate(self._vy, g0, g1, dt)
@@ -331,11 +343,46 @@ class Simulation:
         elif event == "apex":
             self.phase = Phase.DESCENT
             tm.place_leg(d, self._psi_flight)
+        self.model.opt.timestep = self.config.timestep
         return h, event
+
+    def _fail_at(self, h: float, reason: str) -> None:
+        self.time += h
+        self.data.time = self.time
+        self.failure = (Status.FELL, reason)
+
+    def advance_for(self, duration: float) -> tuple[float, str | None]:
+        """Physics steps for `duration` seconds, stopping early after an event: returns (time advanced, event).
+
+        The step after an event is the rest of the interrupted physics step, so a caller that continues until
+        `duration` is used up (an environment's control period) advances exactly `duration`.
+        """
+        if self._machine_ready():
+            return self._machine.advance_for(duration)
+        elapsed = 0.0
+        while duration - elapsed > STEP_EPS * self.config.timestep:
+            h, event = self._advance_python(duration - elapsed)
+            elapsed += h
+            if event is not None:
+                return elapsed, event
+        return elapsed, None
+
+    def _run_native(self, res: StepResult, t0: float, record: bool, on_sample: SampleHook | None) -> StepResult:
+        """The loop of run_step in the native machine; a side channel gets the recorded rows after the step."""
+        mc = self._machine
+        mc.begin_step(t0, record or on_sample is not None)
+        res = mc.end_step(res, t0, mc.run_loop())
+        if on_sample is not None:
+            for row in mc.rows[: int(mc.S[machine_kernels.S_NROWS])]:
+                on_sample(self, tuple(float(v) for v in row))
+            if not record:
+                res.series, res.event_rows = None, {}
+        return res
 
     def _takeoff(self) -> None:
         tm, d = self.tmodel, self.data
         tm.release_foot(d)
+        tm.set_leg_spring(False)
         self.law.stance = False
         self.phase = Phase.ASCENT
         self._psi_flight = tm.leg_state(d).psi  # the leg keeps its take-off angle until the next apex
@@ -409,6 +456,8 @@ class Simulation:
                 "foot below ground at apex: apex too low for this touch-down angle",
             )
             return res
+        if self._machine_ready():
+            return self._run_native(res, t0, record, on_sample)
         sample()
         # Both sides of each phase switch are sampled: the powers jump there, and works integrate exactly.
         self._before_switch = sample if rows is not None else None

@@ -101,6 +101,7 @@ class FrameRenderer:
 
     def render(self) -> np.ndarray:
         sim, m, d = self.sim, self.sim.model, self._data
+        sim.show_ground(float(sim.tmodel.trunk_state(sim.data).x))  # the ground boxes where the runner is
         mujoco.mj_copyData(d, m, sim.data)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
@@ -129,7 +130,8 @@ class FrameRenderer:
 
 
 class TSLIPEnvBase(gym.Env):
-    """Rendering and closing shared by the TSLIP environments (the subclasses set `sim` and `render_mode`)."""
+    """Argument checks, action checks, `terminated`, rendering and closing shared by the TSLIP environments
+    (the subclasses set `sim` and `render_mode`)."""
 
     sim: Simulation
     _frames: FrameRenderer | None = None
@@ -164,6 +166,11 @@ class TSLIPEnvBase(gym.Env):
         return c
 
     _ended = False  # the episode terminated: step() refuses until reset()
+
+    @property
+    def terminated(self) -> bool:
+        """The last `step` terminated the episode (see the env's Episode End); False after `reset`."""
+        return self._ended
 
     def _checked_action(self, action) -> np.ndarray:
         """The action as float64 of exactly the action space's shape, finite, clipped to its bounds.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from gymnasium import spaces
+from gymnasium import spaces, utils
 
 from ..controllers.raibert import RaibertGains, RaibertState
 from ..controllers.validation import check_bool, check_int, check_pair, check_range
@@ -18,16 +18,23 @@ SPEED_SCALE = 1.0  # m/s, width of the speed-tracking kernel
 LEAN_SCALE = math.radians(10.0)  # rad, width of the lean-tracking kernel
 
 
-class TSLIPHipEnv(TSLIPEnvBase):
-    """TSLIP running with the hip torque as the action, at 500 Hz, on the study's model.
+class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
+    """TSLIP running with the hip torque as the action, at 500 Hz by default, on the study's model.
 
     ## Description
     A rigid trunk (Table I: 80 kg, 5 kg m^2) on a massless spring leg (18 kN/m, l0 = 1 m) with the study's
-    bilinear (or linear) leg damper, simulated by `tslip_mj.core.sim.Simulation` with located touch-down, take-off and
-    apex events. The policy sets the hip torque between trunk and leg (`StanceLaw.tau_external`: it replaces the
-    study's VP + PID torque, and runs in the native stance law like every other simulation); it acts only in
-    stance (in flight the massless leg carries no torque). The touch-down angle is chosen at every apex by the
-    paper's extended Raibert law, or, with ``touchdown_action=True``, by a second action component read at the apex.
+    bilinear (or linear) leg damper, simulated by `tslip_mj.core.sim.Simulation` with located touch-down, take-off
+    and apex events. The policy sets the hip torque between trunk and leg (`tslip_mj.core.law.StanceLaw`'s
+    `tau_external`: it replaces the study's VP + PID torque, and runs in the native stance law like every other
+    simulation); it acts only in stance (in flight the massless leg carries no torque). The touch-down angle is
+    chosen at every apex by the paper's extended Raibert law, or, with ``touchdown_action=True``, by a second
+    action component read at the apex.
+
+    A control step holds the action for ``frame_skip`` physics steps of ``sim_config.timestep``:
+    ``dt = frame_skip * sim_config.timestep`` (10 * 0.2 ms = 2 ms by default), and
+    ``metadata["render_fps"] == round(1 / dt)``. A physics step in which an event occurs ends at the located
+    event, so a control step with an event is shorter than ``dt`` by less than one timestep per event;
+    ``info["time"]`` is the exact simulated time (s).
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``, or ``(2,)`` with ``touchdown_action=True``.
@@ -39,7 +46,7 @@ class TSLIPHipEnv(TSLIPEnvBase):
 
     ## Observation Space
     ``Box(-inf, inf, (11,), float64)``; with ``exclude_current_positions_from_observation=False`` the CoM
-    x position (m) is prepended (12 entries).
+    x position (m) is prepended (12 entries). Non-finite entries are replaced by 0 (NaN) or +-1e6.
 
     | Num | Observation | Unit |
     |-----|-------------|------|
@@ -56,22 +63,81 @@ class TSLIPHipEnv(TSLIPEnvBase):
     | 10 | target speed | m/s |
 
     ## Rewards
-    reward = reward_speed + reward_lean + reward_ctrl + reward_survive, all in ``info``:
+    reward = reward_speed + reward_lean + reward_ctrl + reward_survive, all in ``info``, with the state at the
+    end of the control step:
     - ``reward_speed`` = speed_reward_weight * exp(-((xdot - target_speed) / 1 m/s)^2)
     - ``reward_lean`` = lean_reward_weight * exp(-((theta - theta_des) / 10 deg)^2)
     - ``reward_ctrl`` = -ctrl_cost_weight * (action[0])^2
-    - ``reward_survive`` = healthy_reward while healthy
+    - ``reward_survive`` = healthy_reward unless the step terminates the episode (0 then); with
+      ``terminate_when_unhealthy=False`` it is paid in unhealthy states too (Hopper-v5 pays it only while healthy)
 
     ## Starting State
-    The study's start apex for the target speed (`tslip_mj.analysis.gait.initial_guess`: height 1.06 m, pitch theta_des,
-    speed target_speed) plus uniform noise of half-width ``reset_noise_scale`` on height (m), speed (m/s), pitch
-    (rad) and pitch rate (rad/s); the Raibert law takes its first decision at this apex, as `run_controller` does.
+    The study's start apex for the target speed (`tslip_mj.analysis.gait.initial_guess`: height 1.06 m, speed
+    target_speed, pitch theta_des, pitch rate 0) plus uniform noise of half-width ``reset_noise_scale`` on height
+    (m), speed (m/s), pitch (rad) and pitch rate (rad/s). The Raibert law takes its first decision at this apex, as
+    `tslip_mj.run_controller` does; with ``touchdown_action=True`` the first touch-down angle is the start guess's
+    and action[1] is first read at the next apex.
 
     ## Episode End
-    Terminated on a fall: the hip below ``healthy_hip_height``, the pitch outside ``healthy_angle_range``
-    (these two only with ``terminate_when_unhealthy``), and always when the hybrid model cannot continue: no
-    apex after take-off, the foot below the ground at apex, or a non-finite state. Truncation only by the
-    registration's ``max_episode_steps`` (2500 control steps = 5 s).
+    ### Termination
+    `is_healthy` is False when the state diverged (non-finite, MuJoCo's bad-acceleration warning, absurd
+    velocities), the hip is below ``healthy_hip_height`` or the pitch is outside ``healthy_angle_range``. The
+    episode terminates (`terminated`, checked after every physics step) when the state diverged, when it is
+    unhealthy and ``terminate_when_unhealthy`` is True, and always when the hybrid model cannot continue: no apex
+    after take-off, or the foot below the ground at an apex. ``info["failure"]`` says why; `step` refuses until
+    `reset`.
+
+    ### Truncation
+    Only by the registration's ``max_episode_steps`` (2500 control steps = 5 s at the default ``dt``).
+
+    ## Arguments
+    Keyword arguments of the constructor, also accepted by `gymnasium.make` (``import tslip_mj.envs`` registers
+    the ids; ``import tslip_mj`` alone does not import Gymnasium)::
+
+        import gymnasium as gym
+        import tslip_mj.envs
+
+        env = gym.make("tslip_mj/TSLIPHip-v0", target_speed=4.0, damping_c=1000.0)
+
+    Each is checked at construction: a bad value raises a ValueError that names the argument.
+
+    | Parameter | Type | Default | Unit | Meaning (allowed values) |
+    |---|---|---|---|---|
+    | `target_speed` | float | `5.0` | m/s | speed the reward and the Raibert law track; start speed; (0, 20] |
+    | `theta_des` | float | `radians(-10)` | rad | desired trunk pitch (< 0: forward lean); start pitch; [-pi/3, pi/3] |
+    | `damping_c` | float or None | `None` | N s/m^2 | leg damping c (N s/m if linear); [0, 1e7]; None: tuned (*) |
+    | `damping` | str | `"bilinear"` | | damper law: `"bilinear"` (Eq. 5, c*ldot*(l0 - l)) or `"linear"` (c*ldot) |
+    | `max_hip_torque` | float | `300.0` | N m | hip torque at action[0] = 1; (0, 5000] and <= `sim_config.tau_max` |
+    | `touchdown_action` | bool | `False` | | add action[1], the touch-down angle, in place of the Raibert law |
+    | `theta_td_range` | (float, float) | `(radians(55), radians(80))` | rad | range of action[1]; in [pi/6, pi/2] |
+    | `raibert_gains` | RaibertGains or None | `None` | | touch-down law's gains; None: the paper's |
+    | `frame_skip` | int | `10` | | physics steps per control step (sets `dt`); [1, 1000] |
+    | `speed_reward_weight` | float | `1.0` | 1 | weight of reward_speed; [0, 1e6] |
+    | `lean_reward_weight` | float | `1.0` | 1 | weight of reward_lean; [0, 1e6] |
+    | `ctrl_cost_weight` | float | `0.1` | 1 | weight of reward_ctrl; [0, 1e6] |
+    | `healthy_reward` | float | `1.0` | 1 | reward_survive per control step; [-1e6, 1e6] |
+    | `terminate_when_unhealthy` | bool | `True` | | terminate when not `is_healthy` (see Episode End) |
+    | `healthy_hip_height` | float | `0.5` | m | lowest healthy hip height above the ground; [0, 1] |
+    | `healthy_angle_range` | (float, float) | `(-1.0, 1.0)` | rad | healthy trunk pitch; within [-pi, pi] |
+    | `reset_noise_scale` | float | `0.01` | m, m/s, rad, rad/s | half-width of the start noise; [0, 0.5] |
+    | `exclude_current_positions_from_observation` | bool | `True` | | leave the CoM x out of the observation |
+    | `sim_config` | SimConfig or None | `None` | | numerics (timestep, native law, tau_max); None: `SimConfig()` |
+    | `render_mode` | str or None | `None` | | `"rgb_array"` or None |
+    | `width` | int | `480` | px | frame width; [16, 1280] |
+    | `height` | int | `360` | px | frame height; [16, 720] |
+    | `camera_name` | str | `"side"` | | a camera of the model (`"side"` follows the CoM) |
+
+    (*) ``damping_c=None`` takes the study's tuned coefficient for ``target_speed`` and ``damping``
+    (`tslip_mj.analysis.damping.default_damping`, from `tslip_mj/data/damping_default.csv`, written by
+    ``tslip tune``; tabulated for 3 to 10 m/s). `RaibertGains` and `SimConfig` are `tslip_mj.RaibertGains` and
+    `tslip_mj.SimConfig`. ``theta_td_range`` is used only with ``touchdown_action=True``, ``raibert_gains``
+    only without. The env pickles by these arguments (`gymnasium.utils.EzPickle`): an unpickled env is a new
+    one, to be reset; the simulation state is not pickled.
+
+    ## Version History
+    * v0: first version: the hip torque (optionally also the touch-down angle) per 2 ms control step on the
+      study's MJCF model, leg damper, foot pin and located events; the paper's extended Raibert law for the
+      touch-down angle; reward terms in ``info``; time limit of 2500 control steps in the registration.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 500}
@@ -102,6 +168,32 @@ class TSLIPHipEnv(TSLIPEnvBase):
         height: int = 360,
         camera_name: str = "side",
     ) -> None:
+        utils.EzPickle.__init__(
+            self,
+            target_speed=target_speed,
+            theta_des=theta_des,
+            damping_c=damping_c,
+            damping=damping,
+            max_hip_torque=max_hip_torque,
+            touchdown_action=touchdown_action,
+            theta_td_range=theta_td_range,
+            raibert_gains=raibert_gains,
+            frame_skip=frame_skip,
+            speed_reward_weight=speed_reward_weight,
+            lean_reward_weight=lean_reward_weight,
+            ctrl_cost_weight=ctrl_cost_weight,
+            healthy_reward=healthy_reward,
+            terminate_when_unhealthy=terminate_when_unhealthy,
+            healthy_hip_height=healthy_hip_height,
+            healthy_angle_range=healthy_angle_range,
+            reset_noise_scale=reset_noise_scale,
+            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            sim_config=sim_config,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+        )
         c = self._init_common(
             target_speed,
             theta_des,
@@ -119,7 +211,7 @@ class TSLIPHipEnv(TSLIPEnvBase):
         self._touchdown_action = check_bool("touchdown_action", touchdown_action)
         self._td_range = check_pair("theta_td_range", theta_td_range, math.radians(30.0), math.radians(90.0), "rad")
         if raibert_gains is not None and not isinstance(raibert_gains, RaibertGains):
-            raise ValueError(f"raibert_gains = {raibert_gains!r} must be a controllers.RaibertGains or None")
+            raise ValueError(f"raibert_gains = {raibert_gains!r} must be a tslip_mj.RaibertGains or None")
         self._raibert_gains = raibert_gains if raibert_gains is not None else RaibertGains()
         self.frame_skip = check_int("frame_skip", frame_skip, 1, 1000)
         self._w_ctrl = check_range("ctrl_cost_weight", ctrl_cost_weight, 0.0, 1e6)
@@ -133,7 +225,6 @@ class TSLIPHipEnv(TSLIPEnvBase):
             )
         self._law = self.sim.law  # registered by the simulation (native unless sim_config.native is False)
         self._law.tau_external = 0.0  # the policy's torque replaces the VP + PID torque
-        self.dt = self.frame_skip * self.sim.config.timestep  # s, nominal (a step ending at an event is shorter)
         self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.dt))}
         self._init_render(render_mode, width, height, camera_name)
 
@@ -146,6 +237,18 @@ class TSLIPHipEnv(TSLIPEnvBase):
         self.theta_td = self._td_command
 
     # --- state --------------------------------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """Control period (s): ``frame_skip`` physics steps of ``sim_config.timestep`` (a control step with an
+        event is shorter by less than one timestep per event, see the class docstring)."""
+        return self.frame_skip * self.sim.config.timestep
+
+    @property
+    def is_healthy(self) -> bool:
+        """The state has not diverged, the hip is at or above ``healthy_hip_height`` and the pitch is in
+        ``healthy_angle_range`` (whether or not ``terminate_when_unhealthy``)."""
+        return not self.sim.diverged() and not self._out_of_range_reason()
+
     def _get_obs(self) -> np.ndarray:
         tm, d = self.sim.tmodel, self.sim.data
         x, y, th, vx, vy, om = tm.trunk_state(d)
@@ -157,13 +260,17 @@ class TSLIPHipEnv(TSLIPEnvBase):
         return np.nan_to_num(np.array(obs, dtype=np.float64), nan=0.0, posinf=1e6, neginf=-1e6)
 
     def _unhealthy_reason(self) -> str:
+        """Why the current state ends the episode ('' if it does not): divergence, or (with
+        ``terminate_when_unhealthy``) the hip or the pitch out of its healthy range."""
+        diverged = self.sim.diverged()
+        if diverged or not self._terminate_when_unhealthy:
+            return diverged
+        return self._out_of_range_reason()
+
+    def _out_of_range_reason(self) -> str:
+        """Why the hip height or the pitch is out of its healthy range ('' if neither is)."""
         tm = self.sim.tmodel
         x, y, th, vx, vy, om = tm.trunk_state(self.sim.data)
-        diverged = self.sim.diverged()
-        if diverged:
-            return diverged
-        if not self._terminate_when_unhealthy:
-            return ""
         hip_y = tm.hip_position(x, y, th)[1]
         if hip_y < self._healthy_hip_height:
             return f"hip dropped to {hip_y:.3f} m (healthy_hip_height {self._healthy_hip_height:g} m)"
@@ -243,7 +350,7 @@ class TSLIPHipEnv(TSLIPEnvBase):
             "failure": failure,
         }
         self._ended = bool(failure)
-        return obs, reward, bool(failure), False, info
+        return obs, reward, self.terminated, False, info
 
     def _next_touchdown(self) -> str:
         """At an apex: choose the touch-down angle (Raibert law or the commanded one) and check the foot clears."""

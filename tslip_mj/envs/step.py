@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from gymnasium import spaces
+from gymnasium import spaces, utils
 
 from ..analysis.metrics import step_metrics
 from ..controllers.pid import PIDGains, PIDState
+from ..controllers.state import ApexState
 from ..controllers.validation import check_bool, check_pair, check_range
 from ..controllers.virtual_point import R_VP_LIMIT, VirtualPoint
 from ..core.params import SimConfig
@@ -36,7 +37,7 @@ def _decode(a: float, lo: float, hi: float) -> float:
     return min(max(0.5 * (lo + hi) + 0.5 * (hi - lo) * a, lo), hi)
 
 
-class TSLIPStepEnv(TSLIPEnvBase):
+class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
     """TSLIP running, one decision per step: touch-down angle, virtual point and PID weight, apex to apex.
 
     ## Description
@@ -45,9 +46,13 @@ class TSLIPStepEnv(TSLIPEnvBase):
     torque of the virtual-point law (plus the paper's PID stabiliser, weighted by the last action entry),
     ascending flight. The paper's controller is a policy of this env (`tslip_mj.envs.policies.PaperPolicy`).
 
+    A step lasts from one apex to the next, so its duration varies with the gait (about 0.3 to 0.4 s at
+    5 m/s; ``info["step_time"]``, s). There is no fixed control period and the env defines no ``dt``;
+    ``metadata["render_fps"] = 4`` is only the frame rate of a video with one frame per step.
+
     ## Action Space
     ``Box(-1, 1, (4,), float32)``; each entry maps linearly from [-1, 1] onto its range (float64 actions are
-    used unrounded).
+    used unrounded). `decode_action` and `encode_action` convert between actions and physical values.
 
     | Num | Action | Range (default) | Unit |
     |-----|--------|-----------------|------|
@@ -58,8 +63,9 @@ class TSLIPStepEnv(TSLIPEnvBase):
 
     ## Observation Space
     ``Box(-inf, inf, (9,), float64)`` at the apex; with ``exclude_current_positions_from_observation=False``
-    the apex x position (m) is prepended (10 entries). Names in `OBSERVATION_NAMES`. The whole last step
-    (`tslip_mj.core.sim.StepResult`, with its time series if ``record_series``) is `last_step`.
+    the apex x position (m) is prepended (10 entries). Names in `OBSERVATION_NAMES` (`named_observation`). The
+    whole last step (`tslip_mj.core.sim.StepResult`, with its time series if ``record_series``) is `last_step`.
+    After a failed step the entries 0-3 are the state where the step stopped, not an apex.
 
     | Num | Observation | Unit |
     |-----|-------------|------|
@@ -74,25 +80,78 @@ class TSLIPStepEnv(TSLIPEnvBase):
     | 8 | target speed | m/s |
 
     ## Rewards
-    reward = reward_speed + reward_lean + reward_energy + reward_survive, all in ``info``; on a failed step
-    all four are 0:
+    reward = reward_speed + reward_lean + reward_energy + reward_survive, all in ``info``; on a step that
+    terminates the episode all four are 0:
     - ``reward_speed`` = speed_reward_weight * exp(-((apex speed - target_speed) / 0.5 m/s)^2)
     - ``reward_lean`` = lean_reward_weight * exp(-((mean pitch over the step - theta_des) / 5 deg)^2)
     - ``reward_energy`` = -energy_cost_weight * (positive hip work of the step) / (m g l0)
     - ``reward_survive`` = healthy_reward
 
     ## Starting State
-    The study's start apex (`tslip_mj.analysis.gait.initial_guess`) plus uniform noise of half-width
-    ``reset_noise_scale`` on height (m), speed (m/s), pitch (rad) and pitch rate (rad/s); with zero noise this
-    is the start of `tslip_mj.analysis.controller_run.run_controller`.
+    The study's start apex (`tslip_mj.analysis.gait.initial_guess`: height 1.06 m, speed target_speed, pitch
+    theta_des, pitch rate 0, its touch-down angle) plus uniform noise of half-width ``reset_noise_scale`` on
+    height (m), speed (m/s), pitch (rad) and pitch rate (rad/s); with zero noise this is the start of
+    `tslip_mj.run_controller` (`tslip_mj.analysis.controller_run`).
 
     ## Episode End
-    Terminated when a step fails (`StepResult.status`: fell, no apex after take-off, diverged, timeout) or ends
-    at an apex with the hip below ``healthy_hip_height`` or the pitch outside ``healthy_angle_range``.
-    Truncation only by the registration's ``max_episode_steps`` (100 steps).
+    ### Termination
+    `is_healthy` is False when the last step failed (`StepResult.status`: fell, no apex after take-off,
+    diverged, timeout after ``sim_config.max_step_time``) or ended at an apex with the hip below
+    ``healthy_hip_height`` or the pitch outside ``healthy_angle_range``; the episode then terminates
+    (`terminated`; there is no ``terminate_when_unhealthy``). ``info["failure"]`` says why; `step` refuses until
+    `reset`.
 
-    ``record_series`` (default: when ``energy_cost_weight > 0``) records each step's time series (about 2x
-    slower) for the hip work and the step metrics in ``info``.
+    ### Truncation
+    Only by the registration's ``max_episode_steps`` (100 steps).
+
+    ## Arguments
+    Keyword arguments of the constructor, also accepted by `gymnasium.make` (``import tslip_mj.envs`` registers
+    the ids; ``import tslip_mj`` alone does not import Gymnasium)::
+
+        import gymnasium as gym
+        import tslip_mj.envs
+
+        env = gym.make("tslip_mj/TSLIPStep-v0", target_speed=4.0, damping_c=1000.0)
+
+    Each is checked at construction: a bad value raises a ValueError that names the argument.
+
+    | Parameter | Type | Default | Unit | Meaning (allowed values) |
+    |---|---|---|---|---|
+    | `target_speed` | float | `5.0` | m/s | apex speed the reward tracks; start speed; (0, 20] |
+    | `theta_des` | float | `radians(-10)` | rad | desired mean pitch (< 0: forward lean), PID target; [-pi/3, pi/3] |
+    | `damping_c` | float or None | `None` | N s/m^2 | leg damping c (N s/m if linear); [0, 1e7]; None: tuned (*) |
+    | `damping` | str | `"bilinear"` | | damper law: `"bilinear"` (Eq. 5, c*ldot*(l0 - l)) or `"linear"` (c*ldot) |
+    | `theta_td_range` | (float, float) | `(radians(55), radians(80))` | rad | range of action[0]; in [pi/6, pi/2] |
+    | `r_vp_range` | (float, float) | `(-0.4, 0.4)` | m | range of action[1]; in [-2, 2] |
+    | `theta_vp_range` | (float, float) | `(radians(-30), radians(30))` | rad | range of action[2]; in [-pi/2, pi/2] |
+    | `pid_gains` | PIDGains or None | `None` | | PID gains at weight 1; None: the paper's |
+    | `speed_reward_weight` | float | `1.0` | 1 | weight of reward_speed; [0, 1e6] |
+    | `lean_reward_weight` | float | `1.0` | 1 | weight of reward_lean; [0, 1e6] |
+    | `energy_cost_weight` | float | `1.0` | 1 | weight of reward_energy; [0, 1e6]; > 0 needs `record_series` |
+    | `healthy_reward` | float | `1.0` | 1 | reward_survive per step; [-1e6, 1e6] |
+    | `healthy_hip_height` | float | `0.5` | m | lowest healthy hip height at the apex; [0, 1] |
+    | `healthy_angle_range` | (float, float) | `(-1.0, 1.0)` | rad | healthy apex pitch; within [-pi, pi] |
+    | `reset_noise_scale` | float | `0.01` | m, m/s, rad, rad/s | half-width of the start noise; [0, 0.5] |
+    | `exclude_current_positions_from_observation` | bool | `True` | | leave the apex x out of the observation |
+    | `record_series` | bool or None | `None` | | record each step's time series (**); None: `energy_cost_weight > 0` |
+    | `sim_config` | SimConfig or None | `None` | | numerics (timestep, max_step_time, ...); None: `SimConfig()` |
+    | `render_mode` | str or None | `None` | | `"rgb_array"` or None |
+    | `width` | int | `480` | px | frame width; [16, 1280] |
+    | `height` | int | `360` | px | frame height; [16, 720] |
+    | `camera_name` | str | `"side"` | | a camera of the model (`"side"` follows the CoM) |
+
+    (*) ``damping_c=None`` takes the study's tuned coefficient for ``target_speed`` and ``damping``
+    (`tslip_mj.analysis.damping.default_damping`, from `tslip_mj/data/damping_default.csv`, written by
+    ``tslip tune``; tabulated for 3 to 10 m/s). (**) The recorded step (about 2x slower) gives the hip work and
+    the step metrics in ``info`` and `last_step.series` (`PaperPolicy` needs it). `PIDGains` and `SimConfig` are
+    `tslip_mj.PIDGains` and `tslip_mj.SimConfig`. The env pickles by these arguments
+    (`gymnasium.utils.EzPickle`): an unpickled env is a new one, to be reset; the simulation state is not
+    pickled.
+
+    ## Version History
+    * v0: first version: one action (touch-down angle, VP radius and angle, PID weight) per apex-to-apex step of
+      the study's `Simulation.run_step` on its MJCF model, leg damper and located events; apex observations;
+      reward terms in ``info``; time limit of 100 steps in the registration.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -122,6 +181,31 @@ class TSLIPStepEnv(TSLIPEnvBase):
         height: int = 360,
         camera_name: str = "side",
     ) -> None:
+        utils.EzPickle.__init__(
+            self,
+            target_speed=target_speed,
+            theta_des=theta_des,
+            damping_c=damping_c,
+            damping=damping,
+            theta_td_range=theta_td_range,
+            r_vp_range=r_vp_range,
+            theta_vp_range=theta_vp_range,
+            pid_gains=pid_gains,
+            speed_reward_weight=speed_reward_weight,
+            lean_reward_weight=lean_reward_weight,
+            energy_cost_weight=energy_cost_weight,
+            healthy_reward=healthy_reward,
+            healthy_hip_height=healthy_hip_height,
+            healthy_angle_range=healthy_angle_range,
+            reset_noise_scale=reset_noise_scale,
+            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            record_series=record_series,
+            sim_config=sim_config,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+        )
         c = self._init_common(
             target_speed,
             theta_des,
@@ -142,7 +226,7 @@ class TSLIPStepEnv(TSLIPEnvBase):
             (0.0, 1.0),
         )
         if pid_gains is not None and not isinstance(pid_gains, PIDGains):
-            raise ValueError(f"pid_gains = {pid_gains!r} must be a controllers.PIDGains or None")
+            raise ValueError(f"pid_gains = {pid_gains!r} must be a tslip_mj.PIDGains or None")
         self.pid_gains = pid_gains if pid_gains is not None else PIDGains()
         self._w_energy = check_range("energy_cost_weight", energy_cost_weight, 0.0, 1e6)
 
@@ -194,6 +278,25 @@ class TSLIPStepEnv(TSLIPEnvBase):
             vals.insert(0, x)
         return np.nan_to_num(np.array(vals, dtype=np.float64), nan=0.0, posinf=1e6, neginf=-1e6)
 
+    # --- health -------------------------------------------------------------------------------------------
+    @property
+    def is_healthy(self) -> bool:
+        """The last step reached its apex (or none was taken since `reset`) with the hip at or above
+        ``healthy_hip_height`` and the pitch in ``healthy_angle_range``."""
+        if self.last_step is not None and not self.last_step.ok:
+            return False
+        return not self._unhealthy_apex_reason(self.sim.apex_state())
+
+    def _unhealthy_apex_reason(self, apex: ApexState) -> str:
+        """Why an apex is unhealthy ('' if it is not): the hip too low or the pitch out of range."""
+        hip_y = self.sim.tmodel.hip_position(apex.x, apex.y, apex.theta)[1]
+        lo, hi = self._healthy_angle_range
+        if hip_y < self._healthy_hip_height:
+            return f"apex hip height {hip_y:.3f} m below healthy_hip_height {self._healthy_hip_height:g} m"
+        if not lo <= apex.theta <= hi:
+            return f"apex pitch {apex.theta:.3f} rad outside healthy_angle_range ({lo:g}, {hi:g}) rad"
+        return ""
+
     # --- Gymnasium API ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -227,12 +330,7 @@ class TSLIPStepEnv(TSLIPEnvBase):
         failure = res.reason if not res.ok else ""
         if res.ok:
             e = res.end
-            hip_y = sim.tmodel.hip_position(e.x, e.y, e.theta)[1]
-            lo, hi = self._healthy_angle_range
-            if hip_y < self._healthy_hip_height:
-                failure = f"apex hip height {hip_y:.3f} m below healthy_hip_height {self._healthy_hip_height:g} m"
-            elif not lo <= e.theta <= hi:
-                failure = f"apex pitch {e.theta:.3f} rad outside healthy_angle_range ({lo:g}, {hi:g}) rad"
+            failure = self._unhealthy_apex_reason(e)
             self._obs = self._make_obs(
                 e.y, e.x_dot, e.theta, e.theta_dot, res.mean_theta, theta_td, r_vp, theta_vp, e.x
             )
@@ -273,4 +371,4 @@ class TSLIPStepEnv(TSLIPEnvBase):
             }
         )
         self._ended = bool(failure)
-        return self._obs.copy(), reward, bool(failure), False, info
+        return self._obs.copy(), reward, self.terminated, False, info
