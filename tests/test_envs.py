@@ -305,10 +305,13 @@ def test_is_healthy_and_terminated_follow_the_episode_end() -> None:
 
 
 def test_hip_env_dt_is_frame_skip_physics_steps() -> None:
-    """dt = frame_skip * timestep exactly, render_fps = round(1/dt); a control step with an event is shorter
-    than dt by less than one timestep per event (the event ends its physics step)."""
+    """dt = frame_skip * timestep exactly, render_fps = round(1/dt), the default 2 ms at any timestep; every
+    control step lasts dt, also those in which an event (touch-down, take-off, apex) falls."""
     default = gym.make(HIP_ENV_ID).unwrapped
-    assert default.dt == 10 * SimConfig().timestep == 0.002 and default.metadata["render_fps"] == 500
+    assert default.frame_skip == 1 and default.dt == SimConfig().timestep == 0.002
+    assert default.metadata["render_fps"] == 500
+    fine = gym.make(HIP_ENV_ID, sim_config=SimConfig.fine()).unwrapped
+    assert fine.frame_skip == 10 and fine.dt == pytest.approx(0.002, abs=1e-15)
     env = make(HIP_ENV_ID, frame_skip=4, target_speed=4.0, damping_c=1000.0, reset_noise_scale=0.0)
     u = env.unwrapped
     assert u.dt == 4 * FAST.timestep and u.metadata["render_fps"] == round(1.0 / u.dt) == 250
@@ -321,11 +324,8 @@ def test_hip_env_dt_is_frame_skip_physics_steps() -> None:
         obs, _, terminated, _, info = env.step(policy(obs))
         assert not terminated, info["failure"]
         h, t = info["time"] - t, info["time"]
-        if info["events"]:
-            n_events += 1
-            assert u.dt - len(info["events"]) * FAST.timestep < h < u.dt
-        else:
-            assert h == pytest.approx(u.dt, abs=1e-12)
+        n_events += bool(info["events"])
+        assert h == pytest.approx(u.dt, abs=1e-12)
     assert n_events >= 6
 
 

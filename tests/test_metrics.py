@@ -15,17 +15,26 @@ from tslip_mj.core.status import Status
 T, T_TD, T_TO = 0.3, 0.1, 0.25  # s: step (apex to apex), touch-down, take-off
 
 
+T_TURN = 0.175  # s: compression turns into extension (the damper force and the leg rate jump there)
+
+
 def synthetic_step() -> StepResult:
-    t = np.linspace(0.0, T, 3001)
-    st = (t >= T_TD) & (t <= T_TO)
+    """Powers that are piecewise constant, with two samples at each jump (one per side), as the recorder
+    gives at touch-down and take-off."""
+    grid = np.linspace(0.0, T, 3001)
+    jumps = (T_TD, T_TURN, T_TO)
+    t = np.sort(np.concatenate([grid[~np.isin(grid, jumps)], np.repeat(jumps, 2)]))
+    first = np.concatenate([[True], np.diff(t) > 0.0])  # the first sample of a doubled instant: the left side
+    after = lambda x: (t > x) | ((t == x) & ~first)  # noqa: E731  (right of x, and x's right-side sample)
+    st = after(T_TD) & ~after(T_TO)
     s = {k: np.zeros_like(t) for k in SERIES_FIELDS}
     s["t"] = t
     s["stance"] = st.astype(float)
     s["theta"] = -0.17 - 0.02 * np.cos(2 * np.pi * (t - 0.16) / T)  # min (max forward flexion) at t = 0.16 s
     s["l"] = np.where(st, 0.95, 1.0)
-    s["ldot"] = np.where(t < 0.175, -1.0, 1.0) * st  # compression then extension, symmetric about 0.175 s
+    s["ldot"] = np.where(after(T_TURN), 1.0, -1.0) * st  # compression then extension, symmetric about 0.175 s
     s["f_spring"] = 100.0 * st
-    s["f_damper"] = np.where(t < 0.175, 20.0, 0.0) * st  # the damper only brakes the compression
+    s["f_damper"] = np.where(after(T_TURN), 0.0, 20.0) * st  # the damper only brakes the compression
     s["tau_vp"] = 10.0 * st
     s["psi_dot"] = s["omega"] + 1.0  # hip joint rate 1 rad/s
     s["y"] = np.full_like(t, 1.0)

@@ -141,11 +141,14 @@ def test_step_metrics_work_exact_with_power_jump_at_touchdown(runs) -> None:
 
 
 def test_mujoco_converges_to_reference_with_timestep() -> None:
+    """The error falls with the timestep (as dt^2: the give of the foot pin, whose time constant is a number of
+    steps) until it reaches the floor that the numerical leg masses set."""
     ref = run_reference("vp_below")
-    fine = trajectory_errors(run_mujoco("vp_below", SimConfig(timestep=1e-4)), ref)
-    coarse = trajectory_errors(run_mujoco("vp_below", SimConfig(timestep=5e-4)), ref)
-    assert coarse[0] < POS_TOL and coarse[1] < THETA_TOL
-    assert fine[0] < 0.5 * coarse[0] and fine[1] < 0.5 * coarse[1]
+    errors = [trajectory_errors(run_mujoco("vp_below", SimConfig(timestep=dt)), ref) for dt in (4e-3, 2e-3, 1e-3)]
+    for coarse, fine in zip(errors, errors[1:], strict=False):
+        assert fine[0] < 0.6 * coarse[0]  # the CoM position: the error that sets the default timestep
+    assert errors[2][1] < 0.6 * errors[0][1]
+    assert errors[1][0] < 0.1 * POS_TOL and errors[1][1] < 0.1 * THETA_TOL  # the default keeps a 10x margin
 
 
 def test_leg_masses_do_not_change_trunk_motion(runs) -> None:

@@ -1,7 +1,8 @@
 """Per-step metrics of a recorded step, exactly as defined in docs/conventions.md, and the GRF decomposition.
 
-All inputs are the series of one apex-to-apex step (`StepResult.series`). Works are integrated with the
-trapezoidal rule over the physics-step samples, whose end points are the located events.
+All inputs are the series of one apex-to-apex step (`StepResult.series`). Works are integrated over the
+physics-step samples, whose piece ends are the located events, by the fourth-order rule of
+`tslip_mj.analysis.quadrature`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 
 from ..core.params import SimConfig, TSLIPParams
 from ..core.sim import StepResult
+from .quadrature import SampleQuadrature
 
 METRIC_KEYS = (
     "duty_factor",
@@ -123,11 +125,9 @@ def grf_parts(series: dict[str, np.ndarray], params: TSLIPParams) -> dict[str, n
 
 
 def cumulative_work(power: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Running trapezoidal integral of a power series (J), 0 at the first sample (the rule of the works)."""
-    out = np.zeros_like(power, dtype=np.float64)
-    if power.size > 1:
-        out[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))
-    return out
+    """Running integral of a power series (J), 0 at the first sample, by the rule of the works
+    (`tslip_mj.analysis.quadrature`)."""
+    return SampleQuadrature(t).cumulative(power)
 
 
 def powers(series: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -150,29 +150,6 @@ def mechanical_energy(series: dict[str, np.ndarray], params: TSLIPParams) -> np.
     p = params
     kin = 0.5 * p.m * (series["vx"] ** 2 + series["vy"] ** 2) + 0.5 * p.J * series["omega"] ** 2
     return kin + p.m * p.g * series["y"] + np.where(st, 0.5 * p.k * (p.l0 - series["l"]) ** 2, 0.0)
-
-
-def _work(p: np.ndarray, t: np.ndarray) -> tuple[float, float, float]:
-    """Positive, negative and net work of a power series; the sign change inside an interval is split
-    at its linear root so that positive and negative parts are exact for piecewise-linear power."""
-    pos = neg = 0.0
-    for i in range(t.size - 1):
-        a, b, dt = p[i], p[i + 1], t[i + 1] - t[i]
-        if dt <= 0.0:
-            continue
-        if a >= 0.0 and b >= 0.0:
-            pos += 0.5 * (a + b) * dt
-        elif a <= 0.0 and b <= 0.0:
-            neg += 0.5 * (a + b) * dt
-        else:
-            s = a / (a - b) * dt
-            if a > 0:
-                pos += 0.5 * a * s
-                neg += 0.5 * b * (dt - s)
-            else:
-                neg += 0.5 * a * s
-                pos += 0.5 * b * (dt - s)
-    return pos, neg, pos + neg
 
 
 def estimate_vp(series: dict[str, np.ndarray], params: TSLIPParams, frame: str) -> tuple[float, float]:
@@ -217,8 +194,9 @@ def step_metrics(step: StepResult, params: TSLIPParams, config: SimConfig | None
     T = step.t_end
     th = s["theta"]
     pw = powers(s)
-    leg = _work(pw["leg"], t)
-    hip = _work(pw["hip"], t)
+    quad = SampleQuadrature(t)
+    leg = quad.parts(pw["leg"])
+    hip = quad.parts(pw["hip"])
     i_min = int(np.argmin(th))
     phase = ((t[i_min] - step.t_td) % T) / (2.0 * T) * 100.0
     idx = np.flatnonzero(st)
@@ -241,7 +219,7 @@ def step_metrics(step: StepResult, params: TSLIPParams, config: SimConfig | None
         "hip_work_pos": hip[0],
         "hip_work_neg": hip[1],
         "hip_work_net": hip[2],
-        "damper_work": _work(pw["damper"], t)[2],
+        "damper_work": quad.parts(pw["damper"])[2],
         "peak_hip_torque": float(np.max(np.abs(s["tau_vp"] + s["tau_pid"])[st])),
         "peak_leg_force": float(np.max(f_a[st])),
         "max_compression": float(np.max(params.l0 - s["l"][st])),
@@ -252,8 +230,8 @@ def step_metrics(step: StepResult, params: TSLIPParams, config: SimConfig | None
         "peak_grf_x": float(np.max(g["grf_x"][st])),
         "min_grf_x": float(np.min(g["grf_x"][st])),
         "peak_grf_y": float(np.max(g["grf_y"][st])),
-        "hip_work_vp": _work(pw["hip_vp"], t)[2],
-        "hip_work_pid": _work(pw["hip_pid"], t)[2],
+        "hip_work_vp": quad.parts(pw["hip_vp"])[2],
+        "hip_work_pid": quad.parts(pw["hip_pid"])[2],
         "vp_est_hip_x": hvx,
         "vp_est_hip_y": hvy,
         "vp_est_com_x": cvx,

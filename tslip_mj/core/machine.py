@@ -211,6 +211,30 @@ def _check_distinct(machines: Sequence[NativeMachine]) -> None:
         raise ValueError("simulations stepped together must not share an MjModel (event location sets its timestep)")
 
 
+def run_loops(machines: Sequence[NativeMachine]) -> np.ndarray:
+    """`run_loop` of every machine (each begun with `begin_step`, not recording) in numba's threads; statuses."""
+    _check_distinct(machines)
+    edges, heights, n_edges = _terrain_table(machines)
+    Ss = np.array([mc.S for mc in machines])
+    evs = np.zeros((len(machines), K.N_EVENTS, 3))
+    status = K.run_loops(
+        np.array([mc.m for mc in machines], dtype=np.int64),
+        np.array([mc.d for mc in machines], dtype=np.int64),
+        machines[0].OFF,
+        np.array([mc.P for mc in machines]),
+        Ss,
+        np.array([mc.saved for mc in machines]),
+        evs,
+        edges,
+        heights,
+        n_edges,
+    )
+    for i, mc in enumerate(machines):
+        mc.S[:] = Ss[i]
+        mc.ev[:] = evs[i]
+    return status
+
+
 def advance_many(sims: Sequence, duration: float, elapsed: np.ndarray, events: np.ndarray) -> None:
     """`advance_for` of every simulation that has time left and no pending event, in numba's threads.
 

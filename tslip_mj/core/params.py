@@ -63,17 +63,23 @@ class TSLIPParams:
 class SimConfig:
     """Numerical settings of the MuJoCo model; the single source of the timestep.
 
+    The defaults were chosen from a measured table of the error against the exact hybrid ODE over the timestep
+    (README, "Fidelity"): at 2 ms every fidelity tolerance keeps at least a 10x margin. `SimConfig.fine()` has a
+    tenth of the timestep.
+
     The leg of the template is massless; MuJoCo needs mass on every moving body, so the leg carries
-    `leg_mass` at the hip and `foot_mass` at the foot (tests show their effect is below the fidelity tolerances).
+    `leg_mass` at the hip and `foot_mass` at the foot. The foot is pinned in stance and placed kinematically in
+    flight, so its mass does not act on the trunk: it only sets how stiff the pin is (the pin's give scales as
+    (1 - solimp) * F * tau^2 / foot_mass with tau the solref time constant). A heavy foot and a time constant of
+    a few steps keep the trunk within the tolerances at a large timestep (tests/test_reference.py).
     """
 
-    timestep: float = 2e-4  # s
+    timestep: float = 2e-3  # s (the error-vs-timestep table in the README)
     integrator: Literal["RK4", "Euler", "implicitfast"] = "RK4"
     leg_mass: float = 1e-4  # kg, upper-leg body at the hip
-    foot_mass: float = 0.1  # kg, foot body: pinned in stance, placed kinematically in flight, so its mass only
-    # sets the stiffness of the pin (violation ~ 1/foot_mass); 0.1 kg keeps it below 2e-7 m at dt = 2e-4 s
+    foot_mass: float = 10.0  # kg, foot body (see above: a numerical device, not part of the template)
     leg_inertia: float = 1e-7  # kg m^2, of each leg body
-    constraint_timeconst_steps: float = 2.0  # connect solref time constant in timesteps (MuJoCo's floor is 2)
+    constraint_timeconst_steps: float = 4.0  # connect solref time constant in timesteps (MuJoCo's floor is 2)
     constraint_impedance: float = 0.9999  # connect solimp d0 = dwidth
     tau_max: float = 5000.0  # N m, saturation of the hip torque (guards the VP law's singularity)
     event_tol: float = 1e-10  # s, width of the bracket that locates touch-down, take-off and apex
@@ -85,7 +91,7 @@ class SimConfig:
         _store(self, "timestep", check_range("timestep", self.timestep, 1e-6, 1e-2, "s"))
         check_choice("integrator", self.integrator, INTEGRATORS)
         _store(self, "leg_mass", check_range("leg_mass", self.leg_mass, 1e-9, 1.0, "kg"))
-        _store(self, "foot_mass", check_range("foot_mass", self.foot_mass, 1e-9, 1.0, "kg"))
+        _store(self, "foot_mass", check_range("foot_mass", self.foot_mass, 1e-9, 100.0, "kg"))
         _store(self, "leg_inertia", check_range("leg_inertia", self.leg_inertia, 1e-12, 1.0, "kg m^2"))
         steps = check_range("constraint_timeconst_steps", self.constraint_timeconst_steps, 2.0, 100.0)
         _store(self, "constraint_timeconst_steps", steps)
@@ -99,3 +105,8 @@ class SimConfig:
 
     def replace(self, **changes: object) -> SimConfig:
         return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def fine(cls, **changes: object) -> SimConfig:
+        """A tenth of the default timestep (errors about 10x smaller again, steps 10x dearer)."""
+        return cls(**{"timestep": cls.timestep / 10.0, **changes})

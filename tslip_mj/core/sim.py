@@ -38,7 +38,7 @@ from .hybrid import (
     fail_reason,
 )
 from .law import StanceLaw
-from .machine import NativeMachine
+from .machine import NativeMachine, run_loops
 from .model import TSLIPModel
 from .params import SimConfig, TSLIPParams
 from .series import SERIES_FIELDS
@@ -367,6 +367,26 @@ class Simulation:
                 return elapsed, event
         return elapsed, None
 
+    def _prepare_step(
+        self, theta_td: float, vp: VirtualPoint, pid: PIDGains | None, theta_des: float, pid_state: PIDState | None
+    ) -> tuple[StepResult, float]:
+        """Set a step up at the current apex: the leg at the touch-down angle, the hip law; (result so far, t0).
+
+        The result already says FELL when the foot is under the ground at the apex.
+        """
+        start = self.apex_state()
+        t0 = self.time
+        self.phase = Phase.DESCENT
+        self._psi_flight = math.pi / 2 - theta_td  # checked below: a foot under the ground is a failed step
+        self._g_start = None
+        self.tmodel.place_leg(self.data, self._psi_flight)
+        self.set_hip_law(vp, pid, theta_des, pid_state)
+        self._theta_integral = 0.0
+        res = StepResult(Status.OK, "", start, None, theta_td, vp)
+        if self._foot_height() <= 0.0:
+            res.status, res.reason = Status.FELL, "foot below ground at apex: apex too low for this touch-down angle"
+        return res, t0
+
     def _run_native(self, res: StepResult, t0: float, record: bool, on_sample: SampleHook | None) -> StepResult:
         """The loop of run_step in the native machine; a side channel gets the recorded rows after the step."""
         mc = self._machine
@@ -432,15 +452,11 @@ class Simulation:
         """
         cfg = self.config
         callbacks.ensure_installed()
-        start = self.apex_state()
-        t0 = self.time
-        self.phase = Phase.DESCENT
-        self._psi_flight = math.pi / 2 - theta_td  # checked below: a foot under the ground is a failed step
-        self._g_start = None
-        self.tmodel.place_leg(self.data, self._psi_flight)
-        self.set_hip_law(vp, pid, theta_des, pid_state)
-        self._theta_integral = 0.0
-        res = StepResult(Status.OK, "", start, None, theta_td, vp)
+        res, t0 = self._prepare_step(theta_td, vp, pid, theta_des, pid_state)
+        if not res.ok:
+            return res
+        if self._machine_ready():
+            return self._run_native(res, t0, record, on_sample)
         rows: list[tuple] | None = [] if record else None
 
         def sample() -> None:
@@ -450,14 +466,6 @@ class Simulation:
                 if on_sample is not None:
                     on_sample(self, row)
 
-        if self._foot_height() <= 0.0:
-            res.status, res.reason = (
-                Status.FELL,
-                "foot below ground at apex: apex too low for this touch-down angle",
-            )
-            return res
-        if self._machine_ready():
-            return self._run_native(res, t0, record, on_sample)
         sample()
         # Both sides of each phase switch are sampled: the powers jump there, and works integrate exactly.
         self._before_switch = sample if rows is not None else None
@@ -508,3 +516,41 @@ class Simulation:
             arr[:, 0] -= t0
             res.series = {name: arr[:, i].copy() for i, name in enumerate(SERIES_FIELDS)}
         return res
+
+
+def run_steps(
+    sims: list[Simulation],
+    theta_td: list[float],
+    vps: list[VirtualPoint],
+    pids: list[PIDGains | None] | None = None,
+    theta_des: float = 0.0,
+    pid_states: list[PIDState | None] | None = None,
+) -> list[StepResult]:
+    """One apex-to-apex step of each simulation (not recorded), the native ones together in numba's threads.
+
+    The same results as `sim.run_step(...)` of each, one after the other (tested); simulations without the native
+    machine run their Python machine here. Every simulation needs its own model (they all do: one per Simulation).
+    """
+    n = len(sims)
+    pids = pids if pids is not None else [None] * n
+    pid_states = pid_states if pid_states is not None else [None] * n
+    out: list[StepResult | None] = [None] * n
+    batch, t0s = [], []
+    callbacks.ensure_installed()
+    for i, sim in enumerate(sims):
+        if not sim._machine_ready():
+            out[i] = sim.run_step(theta_td[i], vps[i], pids[i], theta_des, pid_state=pid_states[i])
+            continue
+        res, t0 = sim._prepare_step(theta_td[i], vps[i], pids[i], theta_des, pid_states[i])
+        if res.ok:
+            batch.append(i)
+            t0s.append(t0)
+        out[i] = res
+    if batch:
+        machines = [sims[i]._machine for i in batch]
+        for mc, t0 in zip(machines, t0s, strict=True):
+            mc.begin_step(t0, record=False)
+        status = run_loops(machines)
+        for j, i in enumerate(batch):
+            out[i] = machines[j].end_step(out[i], t0s[j], int(status[j]))
+    return out

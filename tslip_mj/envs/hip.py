@@ -10,10 +10,12 @@ from gymnasium import spaces, utils
 from ..controllers.raibert import RaibertGains, RaibertState
 from ..controllers.validation import check_bool, check_int, check_pair, check_range
 from ..core import callbacks
+from ..core.hybrid import STEP_EPS
 from ..core.params import SimConfig
 from ..core.sim import Phase
 from .base import TSLIPEnvBase, make_simulation, start_apex
 
+CONTROL_PERIOD = 2e-3  # s: the default control period (500 Hz)
 SPEED_SCALE = 1.0  # m/s, width of the speed-tracking kernel
 LEAN_SCALE = math.radians(10.0)  # rad, width of the lean-tracking kernel
 
@@ -31,10 +33,11 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
     action component read at the apex.
 
     A control step holds the action for ``frame_skip`` physics steps of ``sim_config.timestep``:
-    ``dt = frame_skip * sim_config.timestep`` (10 * 0.2 ms = 2 ms by default), and
-    ``metadata["render_fps"] == round(1 / dt)``. A physics step in which an event occurs ends at the located
-    event, so a control step with an event is shorter than ``dt`` by less than one timestep per event;
-    ``info["time"]`` is the exact simulated time (s).
+    ``dt = frame_skip * sim_config.timestep`` (1 * 2 ms = 2 ms by default; the default frame_skip keeps 2 ms for
+    any timestep), and ``metadata["render_fps"] == round(1 / dt)``. Every control step lasts exactly ``dt``: a
+    physics step in which an event occurs ends at the located event, the decisions due there are taken (a new
+    touch-down angle at the apex), and the rest of the step follows. The physics steps of a control period run in
+    compiled code (`Simulation.advance_for`), Python only at the events.
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``, or ``(2,)`` with ``touchdown_action=True``.
@@ -111,7 +114,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
     | `touchdown_action` | bool | `False` | | add action[1], the touch-down angle, in place of the Raibert law |
     | `theta_td_range` | (float, float) | `(radians(55), radians(80))` | rad | range of action[1]; in [pi/6, pi/2] |
     | `raibert_gains` | RaibertGains or None | `None` | | touch-down law's gains; None: the paper's |
-    | `frame_skip` | int | `10` | | physics steps per control step (sets `dt`); [1, 1000] |
+    | `frame_skip` | int or None | `None` | | physics steps per control step (sets `dt`); [1, 1000]; None: 2 ms worth |
     | `speed_reward_weight` | float | `1.0` | 1 | weight of reward_speed; [0, 1e6] |
     | `lean_reward_weight` | float | `1.0` | 1 | weight of reward_lean; [0, 1e6] |
     | `ctrl_cost_weight` | float | `0.1` | 1 | weight of reward_ctrl; [0, 1e6] |
@@ -152,7 +155,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         touchdown_action: bool = False,
         theta_td_range: tuple[float, float] = (math.radians(55.0), math.radians(80.0)),
         raibert_gains: RaibertGains | None = None,
-        frame_skip: int = 10,
+        frame_skip: int | None = None,
         speed_reward_weight: float = 1.0,
         lean_reward_weight: float = 1.0,
         ctrl_cost_weight: float = 0.1,
@@ -213,11 +216,13 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         if raibert_gains is not None and not isinstance(raibert_gains, RaibertGains):
             raise ValueError(f"raibert_gains = {raibert_gains!r} must be a tslip_mj.RaibertGains or None")
         self._raibert_gains = raibert_gains if raibert_gains is not None else RaibertGains()
-        self.frame_skip = check_int("frame_skip", frame_skip, 1, 1000)
         self._w_ctrl = check_range("ctrl_cost_weight", ctrl_cost_weight, 0.0, 1e6)
         self._terminate_when_unhealthy = check_bool("terminate_when_unhealthy", terminate_when_unhealthy)
 
         self.sim = make_simulation(c, damping, sim_config)
+        if frame_skip is None:  # the control period of 2 ms, whatever the physics timestep
+            frame_skip = max(1, round(CONTROL_PERIOD / self.sim.config.timestep))
+        self.frame_skip = check_int("frame_skip", frame_skip, 1, 1000)
         if self.max_hip_torque > self.sim.config.tau_max:
             raise ValueError(
                 f"max_hip_torque = {max_hip_torque!r} N m exceeds the model's saturation "
@@ -239,8 +244,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
     # --- state --------------------------------------------------------------------------------------------
     @property
     def dt(self) -> float:
-        """Control period (s): ``frame_skip`` physics steps of ``sim_config.timestep`` (a control step with an
-        event is shorter by less than one timestep per event, see the class docstring)."""
+        """Control period (s): ``frame_skip`` physics steps of ``sim_config.timestep``; every step lasts it."""
         return self.frame_skip * self.sim.config.timestep
 
     @property
@@ -311,11 +315,14 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         events: list[str] = []
         hip_work = 0.0
         failure = ""
-        for _ in range(self.frame_skip):
+        period, elapsed = self.dt, 0.0
+        eps = STEP_EPS * sim.config.timestep
+        while period - elapsed > eps:  # the whole control period, however many events fall into it
             in_stance = sim.phase is Phase.STANCE
             q0 = float(d.qpos[qhip])
-            _, event = sim.advance()
-            if in_stance:  # constant torque over the sub-step: W = tau * change of the hip joint angle
+            h, event = sim.advance_for(period - elapsed)  # stops after an event: the decisions are made here
+            elapsed += h
+            if in_stance:  # constant torque over a stance piece: W = tau * change of the hip joint angle
                 hip_work += tau * (float(d.qpos[qhip]) - q0)
             if event is not None:
                 events.append(event)
@@ -323,6 +330,8 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
                 failure = self._next_touchdown()
             elif event == "no_apex":
                 failure = "no apex after take-off (vertical speed <= 0)"
+            elif event == "fail":
+                failure = sim.failure[1]
             failure = failure or self._unhealthy_reason()
             if failure:
                 break

@@ -1,0 +1,149 @@
+"""Integrals of sampled series (powers into works), fourth-order accurate, positive and negative parts apart.
+
+The samples of a recorded step lie on the physics-step grid, with the located events in between; an event has
+two samples at the same instant (one per phase), where the power may jump. Each smooth piece between such
+doubled samples is integrated interval by interval with the cubic through the four nearest samples of the piece
+(fewer where the piece is shorter), so a work is exact for powers that are cubic in time and accurate to O(dt^4)
+otherwise (the trapezoid rule is O(dt^2), which at the default timestep is as large as the simulation's own
+error). An interval whose end samples differ in sign is split at the cubic's root, so the positive and negative
+parts are exact in the same sense.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_NEWTON_STEPS = 60  # safeguarded Newton steps: the root of a cubic from its chord's root, to machine precision
+
+
+class SampleQuadrature:
+    """The integration rule of one time grid, reused for every series sampled on it."""
+
+    def __init__(self, t: np.ndarray) -> None:
+        t = np.asarray(t, dtype=np.float64)
+        n = t.size
+        self.n = n
+        idx, mats, heights = [], [], []
+        if n >= 2:
+            breaks = np.flatnonzero(np.diff(t) <= 0.0) + 1  # the second sample of an event starts a new piece
+            starts = np.concatenate([[0], breaks])
+            ends = np.concatenate([breaks, [n]])
+            for s0, s1 in zip(starts, ends, strict=True):
+                k = s1 - s0
+                if k < 2:
+                    continue
+                i = np.arange(s0, s1 - 1)  # the piece's intervals [t_i, t_i+1]
+                m = min(k, 4)
+                lo = np.clip(i - 1, s0, s1 - m)  # the m nodes nearest to each interval, inside the piece
+                nodes = lo[:, None] + np.arange(m)[None, :]
+                h = t[i + 1] - t[i]
+                s = (t[nodes] - t[i][:, None]) / h[:, None]  # node times in units of the interval, 0 and 1 at its ends
+                full = np.zeros((i.size, 4, 4))
+                full[:, :, :m] = _lagrange_basis(s)
+                pad = np.zeros((i.size, 4), dtype=np.int64)
+                pad[:, :m] = nodes
+                pad[:, m:] = nodes[:, :1]  # unused columns (their weights are zero)
+                idx.append(pad)
+                mats.append(full)
+                heights.append(h)
+        self.nodes = np.concatenate(idx) if idx else np.zeros((0, 4), dtype=np.int64)
+        self.inv = np.concatenate(mats) if mats else np.zeros((0, 4, 4))
+        self.h = np.concatenate(heights) if heights else np.zeros(0)
+        # the interval each piece integral belongs to (its left sample), for the running sums
+        self._left = np.concatenate([np.arange(a, b - 1) for a, b in _pieces(t)]) if n >= 2 else np.zeros(0, int)
+
+    def _coefficients(self, p: np.ndarray) -> np.ndarray:
+        """(intervals, 4): c0 + c1 s + c2 s^2 + c3 s^3 over each interval, s in [0, 1]."""
+        return np.einsum("nij,nj->ni", self.inv, np.asarray(p, dtype=np.float64)[self.nodes])
+
+    def intervals(self, p: np.ndarray) -> np.ndarray:
+        """The integral of p over each interval."""
+        c = self._coefficients(p)
+        return self.h * (c[:, 0] + c[:, 1] / 2.0 + c[:, 2] / 3.0 + c[:, 3] / 4.0)
+
+    def parts(self, p: np.ndarray) -> tuple[float, float, float]:
+        """Positive, negative and net integral of p (its sign changes split at the interpolant's roots)."""
+        c = self._coefficients(p)
+        if c.shape[0] == 0:
+            return 0.0, 0.0, 0.0
+        total = _antiderivative(c, 1.0)
+        a, b = c[:, 0], c.sum(axis=1)  # the values at the interval's ends (the samples)
+        change = (a > 0.0) & (b < 0.0) | (a < 0.0) & (b > 0.0)
+        pos = np.where(~change & ((a > 0.0) | (b > 0.0)), total, 0.0)
+        neg = np.where(~change & ~((a > 0.0) | (b > 0.0)), total, 0.0)
+        if np.any(change):
+            cc = c[change]
+            r = _root(cc)
+            first = _antiderivative(cc, r)
+            second = _antiderivative(cc, 1.0) - first
+            starts_positive = cc[:, 0] > 0.0
+            pos_c = np.where(starts_positive, first, second)
+            neg_c = np.where(starts_positive, second, first)
+            pos[change], neg[change] = pos_c, neg_c
+        pos_sum = float(np.sum(self.h * pos))
+        neg_sum = float(np.sum(self.h * neg))
+        return pos_sum, neg_sum, pos_sum + neg_sum
+
+    def cumulative(self, p: np.ndarray) -> np.ndarray:
+        """The running integral of p at every sample, 0 at the first (flat across an event's two samples)."""
+        out = np.zeros(self.n)
+        if self.n >= 2:
+            inc = np.zeros(self.n)
+            inc[self._left + 1] = self.intervals(p)
+            out = np.cumsum(inc)
+        return out
+
+
+def _lagrange_basis(s: np.ndarray) -> np.ndarray:
+    """(intervals, 4 coefficients, m nodes): power-basis coefficients of each node's Lagrange polynomial.
+
+    Column j holds c0..c3 of L_j(s) = prod_{k != j} (s - s_k) / (s_j - s_k), built by multiplying out the linear
+    factors (no matrix inverse: the nodes of neighbouring intervals are close, their Vandermonde ill-conditioned).
+    """
+    n, m = s.shape
+    out = np.zeros((n, 4, m))
+    for j in range(m):
+        poly = np.zeros((n, 4))
+        poly[:, 0] = 1.0
+        denom = np.ones(n)
+        for k in range(m):
+            if k == j:
+                continue
+            shifted = np.zeros((n, 4))
+            shifted[:, 1:] = poly[:, :-1]  # poly * s
+            poly = shifted - poly * s[:, k : k + 1]  # poly * (s - s_k)
+            denom = denom * (s[:, j] - s[:, k])
+        out[:, :, j] = poly / denom[:, None]
+    return out
+
+
+def _pieces(t: np.ndarray) -> list[tuple[int, int]]:
+    breaks = np.flatnonzero(np.diff(t) <= 0.0) + 1
+    starts = np.concatenate([[0], breaks])
+    ends = np.concatenate([breaks, [t.size]])
+    return [(int(a), int(b)) for a, b in zip(starts, ends, strict=True) if b - a >= 2]
+
+
+def _antiderivative(c: np.ndarray, s) -> np.ndarray:
+    return c[:, 0] * s + c[:, 1] * s**2 / 2.0 + c[:, 2] * s**3 / 3.0 + c[:, 3] * s**4 / 4.0
+
+
+def _root(c: np.ndarray) -> np.ndarray:
+    """The root in (0, 1) of each cubic whose end values differ in sign: Newton from the chord's root, kept inside
+    the bracket (a step that would leave it is a bisection), to machine precision."""
+    a, b = c[:, 0], c.sum(axis=1)
+    lo, hi = np.zeros(c.shape[0]), np.ones(c.shape[0])
+    r = a / (a - b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(_NEWTON_STEPS):
+            f = c[:, 0] + r * (c[:, 1] + r * (c[:, 2] + r * c[:, 3]))
+            same_as_start = (f > 0.0) == (a > 0.0)
+            lo = np.where(same_as_start, r, lo)
+            hi = np.where(same_as_start, hi, r)
+            step = r - f / (c[:, 1] + r * (2.0 * c[:, 2] + 3.0 * r * c[:, 3]))
+            new = np.where((step > lo) & (step < hi), step, 0.5 * (lo + hi))
+            new = np.where(f == 0.0, r, new)  # an exact root stays
+            if np.all(np.abs(new - r) <= 4.0 * np.finfo(float).eps):
+                return new
+            r = new
+    return r
