@@ -235,11 +235,11 @@ def run_loops(machines: Sequence[NativeMachine]) -> np.ndarray:
     return status
 
 
-def advance_many(sims: Sequence, duration: float, elapsed: np.ndarray, events: np.ndarray) -> None:
-    """`advance_for` of every simulation that has time left and no pending event, in numba's threads.
+def advance_many(sims: Sequence, left: np.ndarray) -> tuple[np.ndarray, list[str | None]]:
+    """`advance_for(left[i])` of every simulation, together in numba's threads: (piece lengths, events).
 
-    `elapsed[i]` (s) and `events[i]` (event code, 0 = none) are updated in place; the caller handles the events
-    (an apex decision, a failure) and calls again until every simulation has used up `duration`.
+    Each simulation stops after its first event, as `Simulation.advance_for` does; the caller takes the decisions
+    due there (an apex, a failure) and calls again with the time each has left.
     """
     machines = [s._machine for s in sims]
     _check_distinct(machines)
@@ -248,6 +248,8 @@ def advance_many(sims: Sequence, duration: float, elapsed: np.ndarray, events: n
         mc.S[K.S_RECORD] = 0.0
     edges, heights, n_edges = _terrain_table(machines)
     Ss = np.array([mc.S for mc in machines])
+    pieces = np.zeros(len(machines))
+    codes = np.zeros(len(machines), dtype=np.int64)
     K.advance_for_many(
         np.array([mc.m for mc in machines], dtype=np.int64),
         np.array([mc.d for mc in machines], dtype=np.int64),
@@ -258,15 +260,16 @@ def advance_many(sims: Sequence, duration: float, elapsed: np.ndarray, events: n
         edges,
         heights,
         n_edges,
-        float(duration),
-        elapsed,
-        events,
+        np.asarray(left, dtype=np.float64),
+        pieces,
+        codes,
     )
+    events = []
     for i, mc in enumerate(machines):
         mc.S[:] = Ss[i]
         mc.store()
-        if events[i] == K.EV_FAIL:
-            mc._event(K.EV_FAIL)
+        events.append(mc._event(int(codes[i])))
+    return pieces, events
 
 
 def event_name(code: int) -> str | None:

@@ -465,14 +465,12 @@ def run_loops(ms, ds, OFF, Ps, Ss, saveds, evs, edges, heights, n_edges):
 
 
 @jit(parallel=True)
-def advance_for_many(ms, ds, OFF, Ps, Ss, saveds, edges, heights, n_edges, duration, elapsed, events):
-    """advance_for of every simulation with time left (duration - elapsed[i] > 0), spread over numba's threads."""
+def advance_for_many(ms, ds, OFF, Ps, Ss, saveds, edges, heights, n_edges, left, pieces, events):
+    """advance_for(left[i]) of every simulation, spread over numba's threads: piece lengths and events out."""
     n = ms.shape[0]
     rows = np.empty((0, N_FIELDS))
     for i in numba.prange(n):
-        left = duration - elapsed[i]
-        if left > Ps[i, P_STEP_EPS] * Ps[i, P_DT] and events[i] == EV_NONE:
-            k = n_edges[i]
-            h, ev = advance_for(ms[i], ds[i], OFF, Ps[i], Ss[i], saveds[i], rows, edges[i, :k], heights[i, :k], left)
-            elapsed[i] += h
-            events[i] = ev
+        k = n_edges[i]
+        h, ev = advance_for(ms[i], ds[i], OFF, Ps[i], Ss[i], saveds[i], rows, edges[i, :k], heights[i, :k], left[i])
+        pieces[i] = h
+        events[i] = ev

@@ -42,6 +42,7 @@ def register_envs() -> None:
         register(
             id=HIP_ENV_ID,
             entry_point="tslip_mj.envs.hip:TSLIPHipEnv",
+            vector_entry_point="tslip_mj.envs.vector:TSLIPHipVectorEnv",
             max_episode_steps=HIP_MAX_EPISODE_STEPS,
         )
     if STEP_ENV_ID not in registry:

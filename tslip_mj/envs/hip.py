@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from gymnasium import spaces, utils
@@ -18,6 +19,30 @@ from .base import TSLIPEnvBase, make_simulation, start_apex
 CONTROL_PERIOD = 2e-3  # s: the default control period (500 Hz)
 SPEED_SCALE = 1.0  # m/s, width of the speed-tracking kernel
 LEAN_SCALE = math.radians(10.0)  # rad, width of the lean-tracking kernel
+
+
+@dataclass
+class _ControlStep:
+    """The bookkeeping of one control step while its physics runs."""
+
+    action0: float  # the hip-torque action entry, in [-1, 1]
+    tau: float  # N m
+    period: float  # s
+    eps: float  # s: a time left below this is no time
+    elapsed: float = 0.0
+    hip_work: float = 0.0
+    events: list[str] = field(default_factory=list)
+    failure: str = ""
+    in_stance: bool = False
+    q_hip: float = 0.0
+
+    @property
+    def time_left(self) -> float:
+        return self.period - self.elapsed
+
+    @property
+    def done(self) -> bool:
+        return bool(self.failure) or self.period - self.elapsed <= self.eps
 
 
 class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
@@ -303,46 +328,62 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         return self._get_obs(), info
 
     def step(self, action):
+        ctx = self.begin_step(action)
+        sim = self.sim
+        while not ctx.done:  # the whole control period, however many events fall into it
+            h, event = sim.advance_for(ctx.time_left)  # stops after an event: the decisions are made here
+            self.after_piece(ctx, h, event)
+        return self.finish_step(ctx)
+
+    # --- a control step in three parts (the vector env runs the middle one for many envs at once) ---------------
+    def begin_step(self, action) -> _ControlStep:
+        """Check the action and set the hip torque: the start of a control step."""
         self._check_running()
         a = self._checked_action(action)
-        sim, d = self.sim, self.sim.data
         callbacks.ensure_installed()  # another simulation may have changed MuJoCo's global callbacks
-        qhip = sim.tmodel.ids.qhip
         tau = float(a[0]) * self.max_hip_torque  # within +-tau_max (checked at construction): not saturated
         self._law.tau_external = tau
         if self._touchdown_action:
             self._td_command = self._decode_td(float(a[1]))
-        events: list[str] = []
-        hip_work = 0.0
+        ctx = _ControlStep(float(a[0]), tau, self.dt, STEP_EPS * self.sim.config.timestep)
+        self._start_piece(ctx)
+        return ctx
+
+    def _start_piece(self, ctx: _ControlStep) -> None:
+        ctx.in_stance = self.sim.phase is Phase.STANCE
+        ctx.q_hip = float(self.sim.data.qpos[self.sim.tmodel.ids.qhip])
+
+    def after_piece(self, ctx: _ControlStep, h: float, event: str | None) -> None:
+        """Book a piece of physics (up to an event or the end of the period) and take the decision of its event."""
+        sim = self.sim
+        ctx.elapsed += h
+        if ctx.in_stance:  # constant torque over a stance piece: W = tau * change of the hip joint angle
+            ctx.hip_work += ctx.tau * (float(sim.data.qpos[sim.tmodel.ids.qhip]) - ctx.q_hip)
         failure = ""
-        period, elapsed = self.dt, 0.0
-        eps = STEP_EPS * sim.config.timestep
-        while period - elapsed > eps:  # the whole control period, however many events fall into it
-            in_stance = sim.phase is Phase.STANCE
-            q0 = float(d.qpos[qhip])
-            h, event = sim.advance_for(period - elapsed)  # stops after an event: the decisions are made here
-            elapsed += h
-            if in_stance:  # constant torque over a stance piece: W = tau * change of the hip joint angle
-                hip_work += tau * (float(d.qpos[qhip]) - q0)
-            if event is not None:
-                events.append(event)
-            if event == "apex":
-                failure = self._next_touchdown()
-            elif event == "no_apex":
-                failure = "no apex after take-off (vertical speed <= 0)"
-            elif event == "fail":
-                failure = sim.failure[1]
-            failure = failure or self._unhealthy_reason()
-            if failure:
-                break
+        if event is not None:
+            ctx.events.append(event)
+        if event == "apex":
+            failure = self._next_touchdown()
+        elif event == "no_apex":
+            failure = "no apex after take-off (vertical speed <= 0)"
+        elif event == "fail":
+            failure = sim.failure[1]
+        ctx.failure = failure or self._unhealthy_reason()
+        if not ctx.done:
+            self._start_piece(ctx)
+
+    def finish_step(self, ctx: _ControlStep):
+        """Observation, reward (terms in info), termination: the end of a control step."""
+        sim = self.sim
+        failure = ctx.failure
         obs = self._get_obs()
-        x, _, th, vx, _, _ = sim.tmodel.trunk_state(d)
+        x, _, th, vx, _, _ = sim.tmodel.trunk_state(sim.data)
         dv = (vx - self.target_speed) / SPEED_SCALE if math.isfinite(vx) else math.inf
         dth = (th - self.theta_des) / LEAN_SCALE if math.isfinite(th) else math.inf
         terms = {
             "reward_speed": self._w_speed * math.exp(-dv * dv),
             "reward_lean": self._w_lean * math.exp(-dth * dth),
-            "reward_ctrl": -self._w_ctrl * float(a[0]) ** 2,
+            "reward_ctrl": -self._w_ctrl * ctx.action0**2,
             "reward_survive": 0.0 if failure else self._healthy_reward,
         }
         reward = terms["reward_speed"] + terms["reward_lean"] + terms["reward_ctrl"] + terms["reward_survive"]
@@ -352,9 +393,9 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
             "x_velocity": vx,
             "time": sim.time,
             "phase": sim.phase.value,
-            "events": events,
-            "hip_torque": tau,
-            "hip_work": hip_work,
+            "events": ctx.events,
+            "hip_torque": ctx.tau,
+            "hip_work": ctx.hip_work,
             "theta_td": self.theta_td,
             "failure": failure,
         }
