@@ -1,11 +1,11 @@
-"""Benchmark of the controlled TSLIP model: `python scripts/bench.py [--quick] [--repeat N] [--threads N]`.
+"""Benchmarks: `python scripts/bench.py [--quick] [--envs] [--fidelity] [--study]`, the same as `tslip bench`.
 
-Thin wrapper of `tslip bench` (tslip_mj/bench.py), which holds the measurements.
+The measurements live in tslip_mj/bench/.
 """
 
 import sys
 
-from tslip_mj.bench import main
+from tslip_mj.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main(["bench", *sys.argv[1:]]))

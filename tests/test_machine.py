@@ -14,11 +14,11 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from test_reference import CONDITIONS, THETA_DES
 from tslip_mj.controllers.pid import PIDGains, PIDState
 from tslip_mj.controllers.virtual_point import VirtualPoint
 
 from tslip_mj import initial_guess
+from tslip_mj.bench.fidelity import CONDITIONS, THETA_DES
 from tslip_mj.core import capi, native
 from tslip_mj.core.params import SimConfig, TSLIPParams
 from tslip_mj.core.sim import Simulation, run_steps

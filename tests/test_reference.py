@@ -9,61 +9,26 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
-from tslip_mj.controllers import ApexState, PIDGains, VirtualPoint
 
 from tslip_mj.analysis.metrics import step_metrics
-from tslip_mj.analysis.reference import ReferenceStep, reference_metrics, reference_step, touchdown_time
-from tslip_mj.core.params import SimConfig, TSLIPParams
-from tslip_mj.core.sim import Simulation, StepResult
-
-POS_TOL = 1e-4  # m
-THETA_TOL = math.radians(0.01)  # rad
-TIME_TOL = 2e-4  # s
-REL_TOL = 5e-3  # metrics
-THETA_DES = math.radians(-10.0)
-
-# Apex states close to the 5 m/s periodic orbits (c = 1000 N s/m^2, theta_des = -10 deg) of each VP; the
-# comparison needs no periodicity, only a step that runs.
-_P = TSLIPParams(c=1000.0)
-_LINEAR = TSLIPParams(c=300.0, damping="linear")
-CONDITIONS: dict[str, tuple[TSLIPParams, ApexState, float, VirtualPoint, PIDGains | None]] = {
-    "vp_above": (
-        _P, ApexState(1.03256088, 5.0, -0.17433166, -0.157997), math.radians(66.8598), VirtualPoint(0.2, 0.17486), None
-    ),
-    "vp_com": (_P, ApexState(1.03186658, 5.0, -0.17453293, 0.0), math.radians(66.9761), VirtualPoint(0.0), None),
-    "vp_below": (
-        _P, ApexState(1.03109946, 5.0, -0.17480564, 0.22109993), math.radians(67.1277), VirtualPoint(-0.2, 0.0), None
-    ),
-    # linear damper: force jump at touch-down, take-off by F_a = 0 with the leg still compressed
-    "linear": (_LINEAR, ApexState(1.03, 5.0, -0.17, 0.1), math.radians(67.0), VirtualPoint(0.2, 0.17), None),
-    # PID on (constant zero integral, as the MuJoCo path without a PIDState): hip torque jumps at touch-down
-    "pid": (_P, ApexState(1.03, 5.0, -0.1, 0.2), math.radians(67.0), VirtualPoint(-0.2, 0.0), PIDGains()),
-}  # fmt: skip
+from tslip_mj.analysis.reference import ReferenceStep, reference_metrics, touchdown_time
+from tslip_mj.bench import fidelity
+from tslip_mj.bench.fidelity import CONDITIONS, POS_TOL, REL_TOL, THETA_TOL, TIME_TOL, trajectory_errors
+from tslip_mj.core.params import SimConfig
+from tslip_mj.core.sim import StepResult
 
 
 def run_mujoco(name: str, config: SimConfig | None = None) -> StepResult:
-    p, apex, theta_td, vp, pid = CONDITIONS[name]
-    sim = Simulation(p, config)
-    sim.reset(apex, theta_td)
-    step = sim.run_step(theta_td, vp, pid, THETA_DES, record=True)
+    step = fidelity.run_mujoco(name, config)
     assert step.ok, step.reason
     return step
 
 
 def run_reference(name: str) -> ReferenceStep:
-    p, apex, theta_td, vp, pid = CONDITIONS[name]
-    ref = reference_step(p, apex, theta_td, vp, pid, THETA_DES, tau_max=SimConfig().tau_max)
+    ref = fidelity.run_reference(name)
     assert ref.ok, ref.reason
     return ref
-
-
-def trajectory_errors(step: StepResult, ref: ReferenceStep) -> tuple[float, float]:
-    """Largest CoM distance (m) and pitch difference (rad) at the MuJoCo sample times."""
-    s = step.series
-    r = ref.sample(s["t"])
-    return float(np.max(np.hypot(s["x"] - r["x"], s["y"] - r["y"]))), float(np.max(np.abs(s["theta"] - r["theta"])))
 
 
 @pytest.fixture(scope="module")

@@ -183,28 +183,37 @@ def estimate_vp(series: dict[str, np.ndarray], params: TSLIPParams, frame: str) 
     return float((a22 * b1 - a12 * b2) / det), float((a11 * b2 - a12 * b1) / det)
 
 
-def step_metrics(step: StepResult, params: TSLIPParams, config: SimConfig | None = None) -> dict[str, float]:
-    """All per-step metrics of a recorded, completed apex-to-apex step (SI units, angles as named)."""
+_VP_KEYS = ("vp_est_hip_x", "vp_est_hip_y", "vp_est_com_x", "vp_est_com_y", "vp_est_r")
+_GRF_KEYS = ("peak_grf_x", "min_grf_x", "peak_grf_y")
+
+
+def step_metrics(
+    step: StepResult, params: TSLIPParams, config: SimConfig | None = None, keys: tuple[str, ...] | None = None
+) -> dict[str, float]:
+    """The per-step metrics of a recorded, completed apex-to-apex step (SI units, angles as named).
+
+    `keys` limits the result to those metrics (all of METRIC_KEYS and EXTRA_KEYS by default); the GRF peaks and
+    the VP estimates, the dearest, are computed only when asked for. The works integrate the stance samples only
+    (every power is zero in flight), from the touch-down sample of stance to the take-off one.
+    """
     s = step.series
     if s is None or not step.ok:
         raise ValueError("step_metrics needs a completed step recorded with record=True")
+    wanted = set(METRIC_KEYS + EXTRA_KEYS if keys is None else keys)
     t = s["t"]
     st = s["stance"] > 0
+    idx = np.flatnonzero(st)
+    i0, i1 = int(idx[0]), int(idx[-1])
+    stance = slice(i0, i1 + 1)  # contiguous: the stance samples, both ends at the located events
     t_c = step.t_to - step.t_td
     T = step.t_end
     th = s["theta"]
     pw = powers(s)
-    quad = SampleQuadrature(t)
-    leg = quad.parts(pw["leg"])
-    hip = quad.parts(pw["hip"])
+    quad = SampleQuadrature(t[stance])
+    leg = quad.parts(pw["leg"][stance])
+    hip = quad.parts(pw["hip"][stance])
     i_min = int(np.argmin(th))
-    phase = ((t[i_min] - step.t_td) % T) / (2.0 * T) * 100.0
-    idx = np.flatnonzero(st)
-    i0, i1 = idx[0], idx[-1]
-    g = grf_parts(s, params)
     f_a = s["f_spring"] + s["f_damper"]
-    hvx, hvy = estimate_vp(s, params, "hip")
-    cvx, cvy = estimate_vp(s, params, "com")
     m = {
         "duty_factor": t_c / (2.0 * T),
         "contact_time": t_c,
@@ -212,14 +221,13 @@ def step_metrics(step: StepResult, params: TSLIPParams, config: SimConfig | None
         "trunk_mean_deg": math.degrees(step.mean_theta),
         "excursion_deg": math.degrees(float(th.max() - th.min())),
         "stance_omega_mean_deg_s": math.degrees(float(th[i1] - th[i0]) / t_c),
-        "max_flexion_phase_pct": phase,
+        "max_flexion_phase_pct": ((t[i_min] - step.t_td) % T) / (2.0 * T) * 100.0,
         "leg_work_pos": leg[0],
         "leg_work_neg": leg[1],
         "leg_work_net": leg[2],
         "hip_work_pos": hip[0],
         "hip_work_neg": hip[1],
         "hip_work_net": hip[2],
-        "damper_work": quad.parts(pw["damper"])[2],
         "peak_hip_torque": float(np.max(np.abs(s["tau_vp"] + s["tau_pid"])[st])),
         "peak_leg_force": float(np.max(f_a[st])),
         "max_compression": float(np.max(params.l0 - s["l"][st])),
@@ -227,15 +235,27 @@ def step_metrics(step: StepResult, params: TSLIPParams, config: SimConfig | None
         "theta_td_deg": math.degrees(step.theta_td),
         "spring_force_peak": float(np.max(s["f_spring"][st])),
         "damper_force_peak": float(np.max(np.abs(s["f_damper"][st]))),
-        "peak_grf_x": float(np.max(g["grf_x"][st])),
-        "min_grf_x": float(np.min(g["grf_x"][st])),
-        "peak_grf_y": float(np.max(g["grf_y"][st])),
-        "hip_work_vp": quad.parts(pw["hip_vp"])[2],
-        "hip_work_pid": quad.parts(pw["hip_pid"])[2],
-        "vp_est_hip_x": hvx,
-        "vp_est_hip_y": hvy,
-        "vp_est_com_x": cvx,
-        "vp_est_com_y": cvy,
-        "vp_est_r": math.copysign(math.hypot(cvx, cvy), cvy) if math.isfinite(cvx) else math.nan,
     }
-    return m
+    if "damper_work" in wanted:
+        m["damper_work"] = quad.parts(pw["damper"][stance])[2]
+    if "hip_work_vp" in wanted or "hip_work_pid" in wanted:
+        m["hip_work_vp"] = quad.parts(pw["hip_vp"][stance])[2]
+        m["hip_work_pid"] = quad.parts(pw["hip_pid"][stance])[2]
+    if wanted & set(_GRF_KEYS):
+        g = grf_parts(s, params)
+        m |= {
+            "peak_grf_x": float(np.max(g["grf_x"][st])),
+            "min_grf_x": float(np.min(g["grf_x"][st])),
+            "peak_grf_y": float(np.max(g["grf_y"][st])),
+        }
+    if wanted & set(_VP_KEYS):
+        hvx, hvy = estimate_vp(s, params, "hip")
+        cvx, cvy = estimate_vp(s, params, "com")
+        m |= {
+            "vp_est_hip_x": hvx,
+            "vp_est_hip_y": hvy,
+            "vp_est_com_x": cvx,
+            "vp_est_com_y": cvy,
+            "vp_est_r": math.copysign(math.hypot(cvx, cvy), cvy) if math.isfinite(cvx) else math.nan,
+        }
+    return {k: m[k] for k in (METRIC_KEYS + EXTRA_KEYS) if k in wanted}

@@ -1,33 +1,33 @@
-"""`tslip bench`: what the controlled model costs, measured side by side, printed as ratios."""
+"""`tslip bench`: what the package costs, measured side by side in one run, printed as ratios."""
 
 from __future__ import annotations
 
 import argparse
 
-from ..bench.measure import run_bench
+from ..bench.run import run_bench
 from .common import InputError
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="measure the cost of the controlled model (ratios, with the core count)")
-    p.add_argument("--quick", action="store_true", help="skip the slow Python-law steady gait")
-    p.add_argument("--repeat", type=int, default=7, help="repetitions per timing; the best is kept")
-    p.add_argument("--threads", type=int, default=None, help="threads of the mujoco.batch line (default: cores)")
-    p.add_argument("--study", action="store_true", help="also time the default study (about a minute)")
-    p.add_argument("--study-large", action="store_true", help="also time a 196-condition study (a few minutes)")
+    p = sub.add_parser("bench", help="measure what the model, the machine, the envs and the study cost (ratios)")
+    p.add_argument("--quick", action="store_true", help="fewer rounds; no orbit timing")
+    p.add_argument("--rounds", type=int, default=7, help="interleaved rounds per timing; the best is kept")
+    p.add_argument("--envs", action="store_true", help="also the environments against Hopper-v5, and the vector env")
+    p.add_argument("--fidelity", action="store_true", help="also the error against the exact ODE over the timestep")
+    p.add_argument("--study", action="store_true", help="also the default study's wall time")
+    p.add_argument("--study-large", action="store_true", help="also a 196-condition study (a minute or more)")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    if not 1 <= args.repeat <= 1000:
-        raise InputError(f"--repeat = {args.repeat} is out of range: allowed [1, 1000]")
-    if args.threads is not None and not 1 <= args.threads <= 256:
-        raise InputError(f"--threads = {args.threads} is out of range: allowed [1, 256]")
+    if not 1 <= args.rounds <= 1000:
+        raise InputError(f"--rounds = {args.rounds} is out of range: allowed [1, 1000]")
     run_bench(
         quick=args.quick,
-        repeat=args.repeat,
-        batch_threads=args.threads,
-        study=args.study or args.study_large,
+        rounds=3 if args.quick else args.rounds,
+        envs=args.envs,
+        fidelity=args.fidelity,
+        study=args.study,
         study_large=args.study_large,
     )
     return 0

@@ -87,6 +87,10 @@ def native_installed() -> bool:
 
 def ensure_installed() -> None:
     """Install the right route (cheap; called before stepping): native when every law allows it."""
+    cb = _native_cb
+    if cb is not None and not _python_only and _foreign_control is None and _foreign_passive is None:
+        if mujoco.get_mjcb_control() is cb.control_ctypes and mujoco.get_mjcb_passive() is cb.passive_ctypes:
+            return  # the native route is in place (the usual case): nothing to change
     with CALLBACK_LOCK:
         _install()
 

@@ -135,8 +135,8 @@ def _g(kind, q, v, P, edges, heights):
         l = P[P_L0] + q[int(P[P_QLEG])]
         ldot = v[int(P[P_VLEG])]
         f_axial = P[P_K] * (P[P_L0] - l) + law.damper_force(l, ldot, P[P_C], P[P_L0], P[P_BILINEAR] != 0.0)
-        shorter = -q[int(P[P_QLEG])]
-        return f_axial if f_axial < shorter else shorter  # Python's min(shorter, f_axial), ties to the first
+        spring = P[P_K] * -q[int(P[P_QLEG])]
+        return f_axial if f_axial < spring else spring  # Python's min(spring, f_axial), ties to the first
     return v[int(P[P_VZ])]
 
 

@@ -143,8 +143,9 @@ class Simulation:
 
     def _takeoff_margin(self) -> float:
         """> 0 while the leg pushes and is shorter than l0; take-off is its first crossing of zero (the leg back at
-        l0, or the axial force at zero: whichever comes first)."""
-        return min(-self._leg_extension(), self._axial_force())
+        l0, or the axial force at zero: whichever comes first). Both in force units, the spring force k*(l0 - l)
+        and the axial force, so that the two branches meet with similar slopes (the root is found fast)."""
+        return min(self.params.k * -self._leg_extension(), self._axial_force())
 
     # --- stepping ----------------------------------------------------------------------------------------
     def _after_step(self) -> None:
@@ -203,7 +204,7 @@ class Simulation:
         """Why the integration has diverged ('' if it has not): a non-finite state, MuJoCo's bad-acceleration
         warning (MuJoCo then resets the state, which would hide the divergence), or absurd velocities."""
         d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not (all(map(math.isfinite, d.qpos.tolist())) and all(map(math.isfinite, d.qvel.tolist()))):
             return "state became non-finite"
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             return "MuJoCo reported a bad acceleration (the integration diverged)"

@@ -185,9 +185,19 @@ class TSLIPEnvBase(gym.Env):
             raise ValueError(f"action = {action!r} must be an array of numbers of shape {space.shape}") from None
         if a.shape != space.shape:
             raise ValueError(f"action has shape {a.shape}, expected {space.shape} (the action space is {space})")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action = {a.tolist()} must be finite (the action space is {space})")
-        return np.clip(a, space.low, space.high)
+        values = a.tolist()
+        if not all(map(math.isfinite, values)):
+            raise ValueError(f"action = {values} must be finite (the action space is {space})")
+        low, high = self._action_bounds
+        return np.array([min(max(v, lo), hi) for v, lo, hi in zip(values, low, high, strict=True)])
+
+    @property
+    def _action_bounds(self) -> tuple[list[float], list[float]]:
+        bounds = self.__dict__.get("_bounds_cache")
+        if bounds is None or bounds[0] is not self.action_space:
+            bounds = (self.action_space, self.action_space.low.tolist(), self.action_space.high.tolist())
+            self.__dict__["_bounds_cache"] = bounds
+        return bounds[1], bounds[2]
 
     def _check_running(self) -> None:
         """RuntimeError when the episode has terminated and reset() was not called since."""

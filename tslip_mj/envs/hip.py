@@ -286,7 +286,10 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         obs = [y, th, vx, vy, om, l, ldot, psi, psid, stance, self.target_speed]
         if not self._exclude_x:
             obs.insert(0, x)
-        return np.nan_to_num(np.array(obs, dtype=np.float64), nan=0.0, posinf=1e6, neginf=-1e6)
+        out = np.array(obs, dtype=np.float64)
+        if not all(map(math.isfinite, obs)):  # a diverged state (the episode terminates): a finite observation still
+            out = np.nan_to_num(out, nan=0.0, posinf=1e6, neginf=-1e6)
+        return out
 
     def _unhealthy_reason(self) -> str:
         """Why the current state ends the episode ('' if it does not): divergence, or (with

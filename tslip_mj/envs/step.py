@@ -342,7 +342,7 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
         terms = {"reward_speed": 0.0, "reward_lean": 0.0, "reward_energy": 0.0, "reward_survive": 0.0}
         if res.ok:
             if res.series is not None:
-                m = step_metrics(res, sim.params, sim.config)
+                m = step_metrics(res, sim.params, sim.config, keys=INFO_METRICS)
                 info.update({k: float(m[k]) for k in INFO_METRICS})
                 terms["reward_energy"] = -self._w_energy * float(m["hip_work_pos"]) / self._energy_scale
             if not failure:
