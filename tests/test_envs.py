@@ -186,7 +186,8 @@ def test_a_live_hip_env_keeps_every_simulation_native() -> None:
                 n_stance += 1
         assert n_stance > 20
         n_control, n_passive = native.native_calls(hip.data)
-        assert n_control >= 4 * 300 * env.unwrapped.frame_skip and n_passive > 0  # RK4: four stages per step
+        # RK4: four stages per physics step; a control period in stance has frame_skip of them (flight steps are longer)
+        assert n_control >= 4 * (300 + n_stance * (env.unwrapped.frame_skip - 1)) and n_passive > 0
         apex, theta_td = initial_guess(5.0, math.radians(-10.0))
         other.reset(apex, theta_td)
         assert other.run_step(theta_td, VirtualPoint(-0.2)).ok

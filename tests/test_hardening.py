@@ -363,7 +363,7 @@ def test_a_touchdown_angle_that_buries_the_foot_is_refused() -> None:
     sim = Simulation(TSLIPParams(c=849.0), FAST)
     sim.reset(APEX, math.radians(66.0))
     for _ in range(60):  # late in descent
-        sim.advance()
+        sim.advance(FAST.timestep)
     assert sim.phase is Phase.DESCENT
     q_hip = float(sim.data.qpos[sim.tmodel.ids.qhip])
     with pytest.raises(ValueError, match=r"theta_td = 89.000 deg puts the foot 0\.\d+ m below the ground in descent"):

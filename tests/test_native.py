@@ -159,7 +159,7 @@ def test_native_route_is_installed_and_used_when_available():
     assert mujoco.get_mjcb_control() is native.compiled().control_ctypes
     assert mujoco.get_mjcb_passive() is native.compiled().passive_ctypes
     n_control, n_passive = native.native_calls(sim.data)
-    assert n_control >= 4 * round(res.t_end / sim.config.timestep)  # RK4: four stages per step
+    assert n_control >= 4 * round((res.t_to - res.t_td) / sim.config.timestep)  # RK4: four stages per stance step
 
 
 def test_unavailable_native_law_falls_back_with_a_warning(monkeypatch):

@@ -199,7 +199,7 @@ def test_interleaved_simulations_match_solo_runs(native: bool) -> None:
         "vp_below", config=config, on_sample=lambda _sim, _row: advance(mixed_sim, mixed_rows, mixed_done)
     )
     n = len(mixed_rows)
-    assert n > 100 and n <= len(solo_rows)
+    assert n > 50 and n <= len(solo_rows)
     assert np.array_equal(np.array(mixed_rows), np.array(solo_rows[:n]))
     for key, value in solo_main.series.items():
         assert np.array_equal(value, mixed_main.series[key]), key
@@ -219,3 +219,19 @@ def test_events_are_located_inside_the_physics_step(runs, name: str) -> None:
     else:
         assert s["l"][i1] < p.l0 - 1e-3  # the linear damper's F_a = 0 comes first
     assert abs(f_a) < 1e-3  # N, of a peak ~2 kN
+
+
+@pytest.mark.parametrize("name", ["vp_above", "pid_integral"])
+def test_flight_is_exact_at_any_physics_step(name: str) -> None:
+    """Flight is ballistic (leg spring off, leg placed): RK4 integrates it exactly, so the flight step size
+    changes the step only by rounding and the event tolerance, while a coarser stance step changes it by far more."""
+    base = SimConfig(flight_timestep=SimConfig().timestep)
+    _, fine = run(name, config=base)
+    assert SimConfig().flight_dt == 4 * base.timestep
+    for flight_dt in (SimConfig().flight_dt, 0.02):
+        _, coarse = run(name, config=base.replace(flight_timestep=flight_dt))
+        np.testing.assert_allclose(np.array(coarse.end), np.array(fine.end), rtol=0, atol=1e-9)  # event_tol 1e-10 s
+        for t in ("t_td", "t_to", "t_end"):
+            assert abs(getattr(coarse, t) - getattr(fine, t)) < 1e-9, t
+    _, coarse_stance = run(name, config=base.replace(timestep=2 * base.timestep))
+    assert np.max(np.abs(np.array(coarse_stance.end) - np.array(fine.end))) > 1e-8  # the check can see a change

@@ -10,13 +10,18 @@ source file that compiled code depends on: a change anywhere gives a new folder,
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
-import numba
-from numba.extending import register_jitable
+# numba's OpenMP threads sleep while they wait instead of spinning: on a busy machine a spinning pool costs ms
+# per parallel batch (measured in `tslip bench`). Read when the OpenMP runtime starts; a user's setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from ..controllers import pid, virtual_point
-from . import kinematics, law, terrain
+import numba  # noqa: E402
+from numba.extending import register_jitable  # noqa: E402
+
+from ..controllers import pid, virtual_point  # noqa: E402
+from . import kinematics, law, terrain  # noqa: E402
 
 SHARED = (
     pid.saturate,

@@ -34,6 +34,7 @@ from .model import SPRING_BIT
 from .series import SERIES_FIELDS
 from .status import Status
 
+THREADS_MIN = 16  # advance_many: smaller batches run in one thread (measured: waking the pool costs more there)
 _EVENT_NAMES = {K.EV_NONE: None, K.EV_TD: "touchdown", K.EV_TO: "takeoff", K.EV_APEX: "apex"}
 _EVENT_NAMES |= {K.EV_NO_APEX: "no_apex", K.EV_FAIL: "fail"}
 _FAIL_KINDS = {K.FAIL_FOOT_BELOW: "foot_below", K.FAIL_RISER: "riser", K.FAIL_LENGTHENING: "lengthening"}
@@ -63,6 +64,7 @@ class NativeMachine:
         P[K.P_Z0] = tm.z0
         P[K.P_BILINEAR] = 1.0 if p.damping == "bilinear" else 0.0
         P[K.P_DT], P[K.P_EVENT_TOL], P[K.P_MAX_STEP_TIME] = cfg.timestep, cfg.event_tol, cfg.max_step_time
+        P[K.P_DT_FLIGHT] = cfg.flight_dt
         P[K.P_FOOT_WEIGHT] = cfg.foot_mass * p.g
         P[K.P_FALL_PITCH], P[K.P_FALL_HIP] = FALL_PITCH, FALL_HIP_HEIGHT * p.l0
         P[K.P_DIVERGED_SPEED] = DIVERGED_SPEED
@@ -239,7 +241,8 @@ def advance_many(sims: Sequence, left: np.ndarray) -> tuple[np.ndarray, list[str
     """`advance_for(left[i])` of every simulation, together in numba's threads: (piece lengths, events).
 
     Each simulation stops after its first event, as `Simulation.advance_for` does; the caller takes the decisions
-    due there (an apex, a failure) and calls again with the time each has left.
+    due there (an apex, a failure) and calls again with the time each has left. Batches smaller than
+    THREADS_MIN run in one thread (same bits either way).
     """
     machines = [s._machine for s in sims]
     _check_distinct(machines)
@@ -250,7 +253,8 @@ def advance_many(sims: Sequence, left: np.ndarray) -> tuple[np.ndarray, list[str
     Ss = np.array([mc.S for mc in machines])
     pieces = np.zeros(len(machines))
     codes = np.zeros(len(machines), dtype=np.int64)
-    K.advance_for_many(
+    kernel = K.advance_for_many if len(machines) >= THREADS_MIN else K.advance_for_many_serial
+    kernel(
         np.array([mc.m for mc in machines], dtype=np.int64),
         np.array([mc.d for mc in machines], dtype=np.int64),
         machines[0].OFF,

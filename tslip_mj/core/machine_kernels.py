@@ -75,8 +75,9 @@ from .native import forces_from_userdata
     P_STEP_EPS,
     P_HEALTH_EVERY,
     P_LOCATE_MAX_ITER,
+    P_DT_FLIGHT,
     N_P,
-) = range(36)
+) = range(37)
 
 # --- the machine's state ----------------------------------------------------------------------------------------
 (
@@ -278,7 +279,9 @@ def advance(m, d, OFF, P, S, saved, rows, edges, heights, max_h):
     mocap = capi.f64_array(d, OFF[O_MOCAP], 3 * int(P[P_NMOCAP]))
     eqact = capi.u8_array(d, OFF[O_EQACT], int(P[P_NEQ]))
     ts = capi.f64_at(m, OFF[O_TIMESTEP])
-    dt = P[P_DT] if max_h >= P[P_DT] else max_h
+    phase = S[S_PHASE]
+    base = P[P_DT] if phase == STANCE else P[P_DT_FLIGHT]
+    dt = base if max_h >= base else max_h
     qpitch = int(P[P_QPITCH])
     th_a = q[qpitch]
     capi.get_state(m, d, saved)
@@ -287,7 +290,6 @@ def advance(m, d, OFF, P, S, saved, rows, edges, heights, max_h):
     gvalid = S[S_GVALID] != 0.0
     S[S_GVALID] = 0.0
     record = S[S_RECORD] != 0.0
-    phase = S[S_PHASE]
     if phase == DESCENT:
         g0 = S[S_G0] if gvalid else _g(KIND_FOOT, q, v, P, edges, heights)
         if g0 <= 0.0:
@@ -462,6 +464,17 @@ def run_loops(ms, ds, OFF, Ps, Ss, saveds, evs, edges, heights, n_edges):
         k = n_edges[i]
         out[i] = run_loop(ms[i], ds[i], OFF, Ps[i], Ss[i], saveds[i], rows, evs[i], edges[i, :k], heights[i, :k])
     return out
+
+
+@jit
+def advance_for_many_serial(ms, ds, OFF, Ps, Ss, saveds, edges, heights, n_edges, left, pieces, events):
+    """advance_for_many one simulation after the other (a small batch: waking threads costs more than it gives)."""
+    rows = np.empty((0, N_FIELDS))
+    for i in range(ms.shape[0]):
+        k = n_edges[i]
+        h, ev = advance_for(ms[i], ds[i], OFF, Ps[i], Ss[i], saveds[i], rows, edges[i, :k], heights[i, :k], left[i])
+        pieces[i] = h
+        events[i] = ev
 
 
 @jit(parallel=True)

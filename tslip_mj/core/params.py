@@ -17,6 +17,7 @@ DAMPING_LAWS: tuple[str, ...] = ("bilinear", "linear")
 
 INTEGRATORS: tuple[str, ...] = ("RK4", "Euler", "implicitfast")
 GRAVITY = 9.81  # m/s^2, docs/conventions.md
+FLIGHT_TIMESTEP = 8e-3  # s, default physics step in flight under RK4 (SimConfig.flight_dt)
 
 
 def _store(obj: object, name: str, value: object) -> None:
@@ -75,6 +76,7 @@ class SimConfig:
     """
 
     timestep: float = 2e-3  # s (the error-vs-timestep table in the README)
+    flight_timestep: float | None = None  # s, physics step in flight; None: FLIGHT_TIMESTEP under RK4, else timestep
     integrator: Literal["RK4", "Euler", "implicitfast"] = "RK4"
     leg_mass: float = 1e-4  # kg, upper-leg body at the hip
     foot_mass: float = 10.0  # kg, foot body (see above: a numerical device, not part of the template)
@@ -90,6 +92,8 @@ class SimConfig:
     def __post_init__(self) -> None:
         _store(self, "timestep", check_range("timestep", self.timestep, 1e-6, 1e-2, "s"))
         check_choice("integrator", self.integrator, INTEGRATORS)
+        if self.flight_timestep is not None:
+            _store(self, "flight_timestep", check_range("flight_timestep", self.flight_timestep, 1e-6, 5e-2, "s"))
         _store(self, "leg_mass", check_range("leg_mass", self.leg_mass, 1e-9, 1.0, "kg"))
         _store(self, "foot_mass", check_range("foot_mass", self.foot_mass, 1e-9, 100.0, "kg"))
         _store(self, "leg_inertia", check_range("leg_inertia", self.leg_inertia, 1e-12, 1.0, "kg m^2"))
@@ -105,6 +109,14 @@ class SimConfig:
 
     def replace(self, **changes: object) -> SimConfig:
         return dataclasses.replace(self, **changes)
+
+    @property
+    def flight_dt(self) -> float:
+        """The physics step in flight: `flight_timestep`, or by default FLIGHT_TIMESTEP under RK4 (the flight is
+        ballistic, and RK4 integrates a constant acceleration exactly) and the timestep under other integrators."""
+        if self.flight_timestep is not None:
+            return self.flight_timestep
+        return max(self.timestep, FLIGHT_TIMESTEP) if self.integrator == "RK4" else self.timestep
 
     @classmethod
     def fine(cls, **changes: object) -> SimConfig:

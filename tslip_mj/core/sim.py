@@ -254,8 +254,8 @@ class Simulation:
         self.law.configure(vp, pid, theta_des, pid_state.integral if pid_state is not None else 0.0)
 
     def advance(self, max_h: float | None = None) -> tuple[float, str | None]:
-        """One physics step (of the configured timestep, or of max_h if that is shorter); an event inside it ends
-        the step at the event.
+        """One physics step (of the configured timestep in stance and `config.flight_dt` in flight, or of max_h if
+        that is shorter); an event inside it ends the step at the event.
 
         Returns (h, event): the time advanced and "touchdown", "takeoff", "apex", "no_apex", None, or "fail"
         when the hybrid model cannot go on (`failure` says why: a foot below the ground in descent, a touch-down
@@ -274,7 +274,8 @@ class Simulation:
     def _advance_python(self, max_h: float | None = None) -> tuple[float, str | None]:
         tm, d = self.tmodel, self.data
         ids = tm.ids
-        dt = self.config.timestep if max_h is None or max_h >= self.config.timestep else max_h
+        base = self.config.timestep if self.phase is Phase.STANCE else self.config.flight_dt
+        dt = base if max_h is None or max_h >= base else max_h
         th_a = float(d.qpos[ids.qpitch])
         mujoco.mj_getState(self.model, d, self._saved, self._sig)
         event = None

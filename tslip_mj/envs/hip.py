@@ -59,7 +59,8 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
 
     A control step holds the action for ``frame_skip`` physics steps of ``sim_config.timestep``:
     ``dt = frame_skip * sim_config.timestep`` (1 * 2 ms = 2 ms by default; the default frame_skip keeps 2 ms for
-    any timestep), and ``metadata["render_fps"] == round(1 / dt)``. Every control step lasts exactly ``dt``: a
+    any timestep; in flight, which is ballistic, the physics steps are ``sim_config.flight_dt`` long, at most the
+    rest of the period), and ``metadata["render_fps"] == round(1 / dt)``. Every control step lasts exactly ``dt``: a
     physics step in which an event occurs ends at the located event, the decisions due there are taken (a new
     touch-down angle at the apex), and the rest of the step follows. The physics steps of a control period run in
     compiled code (`Simulation.advance_for`), Python only at the events.

@@ -53,14 +53,14 @@ class TSLIPHipVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed has {len(seeds)} entries, expected num_envs = {self.num_envs}")
-        obs, infos = [], {}
-        for i, (env, s) in enumerate(zip(self.envs, seeds, strict=True)):
+        obs, infos = [], []
+        for env, s in zip(self.envs, seeds, strict=True):
             o, info = env.reset(seed=s, options=options)
             obs.append(o)
-            infos = self._add_info(infos, info, i)
+            infos.append(info)
         self._steps[:] = 0
         self._autoreset[:] = False
-        return np.stack(obs), infos
+        return np.stack(obs), self._stack_infos(infos)
 
     def step(self, actions):
         actions = np.asarray(actions)
@@ -71,24 +71,50 @@ class TSLIPHipVectorEnv(VectorEnv):
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
-        infos: dict = {}
+        infos: list[dict] = [{}] * n
         ctxs = {}
         for i, env in enumerate(self.envs):
             if self._autoreset[i]:  # next-step autoreset: this call resets the finished episode
-                obs[i], info = env.reset()
+                obs[i], infos[i] = env.reset()
                 self._steps[i] = 0
-                infos = self._add_info(infos, info, i)
             else:
                 ctxs[i] = env.begin_step(actions[i])
         self._run_physics(ctxs)
         for i, ctx in ctxs.items():
-            obs[i], rewards[i], terminated[i], _, info = self.envs[i].finish_step(ctx)
+            obs[i], rewards[i], terminated[i], _, infos[i] = self.envs[i].finish_step(ctx)
             self._steps[i] += 1
             if self.max_episode_steps is not None and self._steps[i] >= self.max_episode_steps:
                 truncated[i] = True
-            infos = self._add_info(infos, info, i)
         self._autoreset = terminated | truncated
-        return np.stack(obs), rewards, terminated, truncated, infos
+        return np.stack(obs), rewards, terminated, truncated, self._stack_infos(infos)
+
+    def _stack_infos(self, infos: list[dict]) -> dict:
+        """The sub-environments' infos batched as `VectorEnv._add_info` does (an array per key, the same dtypes,
+        a `_key` mask), built a key at a time; nested dicts and arrays go through `_add_info`."""
+        n = self.num_envs
+        first: dict = {}
+        for info in infos:
+            for key, value in info.items():
+                first.setdefault(key, value)
+        out: dict = {}
+        for key, value in first.items():
+            present = [i for i, info in enumerate(infos) if key in info]
+            kind = type(value)
+            if key == "final_obs" or isinstance(value, dict | np.ndarray):
+                for i in present:
+                    out = self._add_info(out, {key: infos[i][key]}, i)
+                continue
+            if kind in (int, float, bool) or issubclass(kind, np.number):
+                array = np.zeros(n, dtype=kind)
+            else:
+                array = np.full(n, fill_value=None, dtype=object)
+            for i in present:
+                array[i] = infos[i][key]
+            mask = np.zeros(n, dtype=np.bool_)
+            mask[present] = True
+            out[key] = array
+            out[f"_{key}"] = mask
+        return out
 
     def _run_physics(self, ctxs: dict) -> None:
         """Advance every sub-environment through its control period, deciding at its events as it goes."""
