@@ -26,12 +26,10 @@ from tslip_mj.envs import STEP_ENV_ID
 from tslip_mj.envs.policies import PaperPolicy
 
 
-def make_env(args: argparse.Namespace, timestep: float) -> gym.Env:
+def make_env(args: argparse.Namespace) -> gym.Env:
+    config = SimConfig() if args.timestep is None else SimConfig(timestep=args.timestep)
     return gym.make(
-        STEP_ENV_ID,
-        max_episode_steps=args.episode_steps,
-        target_speed=args.target_speed,
-        sim_config=SimConfig(timestep=timestep),
+        STEP_ENV_ID, max_episode_steps=args.episode_steps, target_speed=args.target_speed, sim_config=config
     )
 
 
@@ -52,9 +50,13 @@ def run_episode(env: gym.Env, act, seed: int) -> dict:
         vals = [float(r[key]) for r in tail if key in r]
         return float(np.mean(vals)) if vals else None
 
+    speeds = [float(r["x_velocity"]) for r in ok]
+    target = env.unwrapped.target_speed
     return {
         "return": total,
         "steps": len(rows),
+        # RMS of the apex speed against the target over the steps that did not fail (the speed-tracking error)
+        "speed_error_rms_m_s": float(np.sqrt(np.mean((np.array(speeds) - target) ** 2))) if speeds else None,
         "fell": bool(rows[-1]["failure"]),
         "failure": rows[-1]["failure"],
         "apex_speed_m_s": mean("x_velocity"),
@@ -76,7 +78,18 @@ def evaluate(env: gym.Env, act_factory, episodes: int, seed: int) -> dict:
         act = act_factory()
         runs.append(run_episode(env, act, seed + i))
     returns = [r["return"] for r in runs]
-    return {"mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)), "episodes": runs}
+    errors = [r["speed_error_rms_m_s"] for r in runs if r["speed_error_rms_m_s"] is not None]
+    return {
+        "mean_return": float(np.mean(returns)),
+        "std_return": float(np.std(returns)),
+        "mean_speed_error_rms_m_s": float(np.mean(errors)) if errors else None,
+        "episodes_fell": sum(r["fell"] for r in runs),
+        "episodes": runs,
+    }
+
+
+def _fmt(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3f}"
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -87,7 +100,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--n-envs", type=int, default=2, help="parallel training environments (subprocesses)")
     p.add_argument("--target-speed", type=float, default=5.0, help="m/s")
     p.add_argument("--episode-steps", type=int, default=100, help="apex-to-apex steps per episode")
-    p.add_argument("--timestep", type=float, default=1e-3, help="physics timestep for training and evaluation, s")
+    p.add_argument("--timestep", type=float, default=None, help="physics timestep, s (default: SimConfig's)")
     p.add_argument("--eval-episodes", type=int, default=3)
     p.add_argument("--paper-r-vp", type=float, default=0.0, help="VP radius of the paper's controller baseline, m")
     p.add_argument("--log-std-init", type=float, default=-1.5, help="initial log std of the Gaussian policy")
@@ -120,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     vec_cls = SubprocVecEnv if args.n_envs > 1 else DummyVecEnv
-    venv = make_vec_env(lambda: make_env(args, args.timestep), n_envs=args.n_envs, seed=args.seed, vec_env_cls=vec_cls)
+    venv = make_vec_env(lambda: make_env(args), n_envs=args.n_envs, seed=args.seed, vec_env_cls=vec_cls)
     n_steps = 16 if args.smoke else 128
     model = PPO(
         "MlpPolicy",
@@ -135,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         device="cpu",
         verbose=0,
     )
-    eval_env = make_env(args, args.timestep)
+    eval_env = make_env(args)
 
     def learned():
         return lambda obs: model.predict(obs, deterministic=True)[0]
@@ -192,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "env_id": STEP_ENV_ID,
         "target_speed_m_s": args.target_speed,
-        "timestep_s": args.timestep,
+        "timestep_s": eval_env.unwrapped.sim.config.timestep,
         "episode_steps": args.episode_steps,
         "train_seconds": train_time,
         "train_env_steps": int(model.num_timesteps),
@@ -204,6 +217,9 @@ def main(argv: list[str] | None = None) -> int:
         "after_training": after,
         "paper_controller": {"r_vp_m": args.paper_r_vp, **paper_eval},
         "random_actions": random_eval,
+        "return_ratio_vs_paper": after["mean_return"] / paper_eval["mean_return"]
+        if paper_eval["mean_return"]
+        else None,
     }
     (out / "evaluation.json").write_text(json.dumps(result, indent=2))
 
@@ -231,9 +247,12 @@ def main(argv: list[str] | None = None) -> int:
     fig.tight_layout()
     fig.savefig(out / "learning_curve.png", dpi=120)
     plt.close(fig)
+    ratio = result["return_ratio_vs_paper"]
     print(
         f"return before {before['mean_return']:.2f}, after {after['mean_return']:.2f}, "
-        f"paper's controller {paper_eval['mean_return']:.2f}, random {random_eval['mean_return']:.2f} "
+        f"paper's controller {paper_eval['mean_return']:.2f}, random {random_eval['mean_return']:.2f}; "
+        f"after / paper = {'n/a' if ratio is None else f'{ratio:.3f}'}; speed error RMS after "
+        f"{_fmt(after['mean_speed_error_rms_m_s'])} m/s, paper {_fmt(paper_eval['mean_speed_error_rms_m_s'])} m/s "
         f"({model.num_timesteps} steps in {train_time:.0f} s) -> {out}"
     )
     return 0

@@ -1,7 +1,10 @@
 """The paper's two-phase controller run on the MuJoCo simulation until the gait settles (or fails).
 
-VP + PID with the extended Raibert law until the apex state settles, then PID off and per-step VP-angle
-adaptation until it settles again (Sec. III of the paper; the decisions are `controllers.PaperController`'s).
+`run_controller` designs the controller for the condition and runs it from the documented start
+(`tslip_mj.analysis.procedure`). Given fixed gains (`controller`, a `PaperControllerParams`) or a `start`, it runs
+the paper's procedure with those gains as they are (`controllers.supervisor.PaperController`): VP + PID with the
+extended Raibert law until the apex state settles, then PID off and per-step VP-angle adaptation until it
+settles again (Sec. III of the paper).
 """
 
 from __future__ import annotations
@@ -47,19 +50,23 @@ def run_controller(
     on_sample: SampleHook | None = None,
     on_step: StepHook | None = None,
 ) -> Gait:
-    """Run the paper's two-phase controller from a start apex until it settles (or fails).
+    """Run the paper's two-phase controller until it settles (or fails).
 
-    Without `controller`, the per-step gains are chosen for this condition (as the paper tunes them): the
-    periodic orbit is solved first and the gains of a small grid that minimise the closed-loop spectral radius
-    of its linearised return map are used. Without `start`, the run starts from the gait of the same speed with
-    the VP at the CoM (trunk upright at the desired lean, not rotating), so the controller has to find this VP's
-    gait itself; if that gait does not exist, from the generic initial guess.
+    Without `controller` and `start`: the controller designed for this condition (`run_paper_procedure`: gains
+    from the Floquet multipliers of both phases, the documented start, explicit switch and stop criteria);
+    `Gait.controller_variant` names the law that ran. With `controller` (fixed gains) or `start`: the paper's
+    procedure with those gains from that start (variant "fixed"); without `controller` its gains are chosen from
+    a small grid at the solved orbit, without `start` it starts from the gait with the VP at the CoM.
 
     Args:
         on_sample: handed every sample of every step (a side channel: e.g. `RerunLogger.on_sample`).
         on_step: handed each step's history entry as soon as the step ends (progress display).
     """
-    gait = Gait(Status.NOT_CONVERGED, "", params, speed, r_vp, theta_des, "controller")
+    if controller is None and start is None:
+        from .procedure import run_paper_procedure
+
+        return run_paper_procedure(params, speed, r_vp, theta_des, config, on_sample=on_sample, on_step=on_step).gait
+    gait = Gait(Status.NOT_CONVERGED, "", params, speed, r_vp, theta_des, "controller", controller_variant="fixed")
     ctrl = controller
     evaluations = 0
     if ctrl is None:

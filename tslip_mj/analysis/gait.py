@@ -15,6 +15,7 @@ import numpy as np
 
 from ..controllers.state import ApexState
 from ..controllers.supervisor import PaperControllerParams
+from ..controllers.two_phase import TwoPhaseParams
 from ..core.params import TSLIPParams
 from ..core.sim import StepResult
 from ..core.status import Status
@@ -41,7 +42,8 @@ class Gait:
     map_evaluations: int = 0  # apex-to-apex steps simulated by the return-map solver (Newton and Jacobians)
     controller_steps: int = 0  # steps the paper's controller ran (method "controller"; 0 for "orbit")
     residual: float = math.nan
-    controller: PaperControllerParams | None = None  # gains used (controller method)
+    controller: PaperControllerParams | TwoPhaseParams | None = None  # gains used (TwoPhaseParams: designed)
+    controller_variant: str = ""  # method "controller": the law that ran ("paper", "paper+dw", "paper+ladder", ...)
     jacobian: np.ndarray | None = None  # d(y', xdot', theta', theta_dot', mean theta)/d(state, theta_td, theta_vp)
     history: list[dict[str, float]] = field(default_factory=list)
 

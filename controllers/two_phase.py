@@ -1,0 +1,217 @@
+"""The paper's two-phase controller with explicit, per-condition settings (Sec. III of the paper).
+
+Phase 1 (VP_PID): tau_H = tau_VP + tau_PID with the VP at a fixed angle `theta_vp1`; the extended Raibert law
+(incl. its apex-height term k_y) chooses every touch-down angle. Phase 1 may run in *stages*
+(`Phase1Stage`): each stage has its own PID and Raibert gains and the periodic orbit of that VP + PID gait as
+reference; a stage ends when the apex state and the touch-down angle have been within `switch_tol` of its
+orbit for `switch_steps` consecutive steps (max norm in m, m/s, rad, rad/s). The next stage then starts (lower
+PID gains), after the last stage the PID is switched off. One stage is the paper's procedure; several stages
+lower the PID in steps from a stiff trunk (robust from the start) to the PID whose orbit is closest to the
+final gait (small hand-over).
+
+Phase 2 (VP_ADAPT): PID off; the VP angle starts from `theta_vp2` (the hand-over angle; default: the phase-1
+angle) and is adapted once per step
+by Eq. 7, theta_vp += k_vp*sign(r_vp)*(mean theta - theta_des), plus, in the "paper+dw" variant,
+k_w*(theta_dot_i - theta_dot_i-1) (apex pitch rates of the last two apexes; zero on any periodic orbit); the
+Raibert law (gains `raibert2`) still chooses the touch-down angle. It ends (CONVERGED) when the step-to-step
+change of (y, xdot, theta, theta_dot, theta_td, theta_vp) has been below `settle_tol` for `settle_steps` steps.
+
+Pure: no MuJoCo; all persistent state is in `TwoPhaseController` (reset() restores the start).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .pid import PIDGains, PIDState
+from .raibert import RaibertGains, RaibertState
+from .state import ApexState
+from .supervisor import ControlPhase
+from .validation import check_range
+from .virtual_point import VirtualPoint
+from .vp_adaptation import vp_angle_update
+
+
+@dataclass(frozen=True)
+class Phase1Stage:
+    """One stage of phase 1: PID gains, Raibert gains, and the stage's periodic orbit (y, xdot, theta, theta_dot,
+    theta_td) used by the switch criterion (None: switch when the step-to-step change is below switch_tol)."""
+
+    pid: PIDGains
+    raibert: RaibertGains
+    ref: tuple[float, float, float, float, float] | None = None
+    tol: float | None = None  # this stage's switch tolerance (None: TwoPhaseParams.switch_tol)
+
+
+@dataclass(frozen=True)
+class TwoPhaseParams:
+    """Gains, references and stopping rules of the two-phase controller. Angles in radians, SI units."""
+
+    speed: float  # m/s, target apex speed (xdot_0 of the Raibert law)
+    r_vp: float  # m
+    theta_des: float  # rad, desired mean pitch
+    stages: tuple[Phase1Stage, ...]  # phase 1, in order
+    theta_vp1: float  # rad, VP angle of phase 1 (and the start of the adaptation)
+    k_vp: float  # phase 2, Eq. 7
+    raibert2: RaibertGains  # phase 2
+    k_w: float = 0.0  # rad/(rad/s), "paper+dw" variant; 0 is the paper's Eq. 7
+    theta_vp2: float | None = None  # rad, VP angle at the hand-over (None: keep theta_vp1)
+    switch_tol: float = 1e-3  # m, m/s, rad, rad/s (max norm)
+    switch_steps: int = 3
+    settle_tol: float = 1e-9
+    settle_steps: int = 3
+    max_steps_stage: int = 1000  # per phase-1 stage
+    max_steps_adapt: int = 1500
+    # "+guard": the touch-down angle is limited so that the foot is at least `clearance_guard` (m) above the
+    # ground at the apex where it is chosen: theta_td <= asin((y - r_hc cos(theta) - guard)/l0). Inactive on
+    # the orbit (whose clearance is larger); None: the paper's law (clipped to [30, 90] deg only).
+    clearance_guard: float | None = None
+    l0: float = 1.0  # m, leg rest length (for the guard)
+    r_hc: float = 0.1  # m, hip-CoM distance (for the guard)
+
+    def __post_init__(self) -> None:
+        check_range("speed", self.speed, 0.0, 20.0, "m/s", low_open=True)
+        check_range("r_vp", self.r_vp, -2.0, 2.0, "m")
+        check_range("theta_vp1", self.theta_vp1, -math.pi / 2, math.pi / 2, "rad")
+        check_range("k_vp", self.k_vp, 0.0, 100.0)
+        check_range("k_w", self.k_w, -10.0, 10.0)
+        check_range("switch_tol", self.switch_tol, 1e-12, 1.0, low_open=True)
+        check_range("settle_tol", self.settle_tol, 1e-14, 1.0, low_open=True)
+        check_range("switch_steps", self.switch_steps, 1, 1000)
+        check_range("settle_steps", self.settle_steps, 1, 1000)
+        check_range("max_steps_stage", self.max_steps_stage, 1, 100_000)
+        check_range("max_steps_adapt", self.max_steps_adapt, 0, 100_000)
+        if not self.stages:
+            raise ValueError("stages must hold at least one Phase1Stage")
+
+    @property
+    def variant(self) -> str:
+        """ "paper" (one PID stage, Eq. 7), "+dw" (pitch-rate term in the adaptation), "+ladder" (several PID
+        stages in phase 1), "+guard" (touch-down clearance guard)."""
+        v = "paper" if self.k_w == 0.0 else "paper+dw"
+        v += "+ladder" if len(self.stages) > 1 else ""
+        return v + ("+guard" if self.clearance_guard is not None else "")
+
+    # read by the gait records (compatibility with PaperControllerParams)
+    @property
+    def steady_raibert(self) -> RaibertGains:
+        return self.raibert2
+
+    @property
+    def pid(self) -> PIDGains:
+        return self.stages[-1].pid
+
+
+def _apex_dist(a: ApexState, b: ApexState) -> float:
+    return max(abs(a.y - b.y), abs(a.x_dot - b.x_dot), abs(a.theta - b.theta), abs(a.theta_dot - b.theta_dot))
+
+
+class TwoPhaseController:
+    """Persistent state; `on_apex(apex, mean_theta)` once per step, then read theta_td, vp, pid."""
+
+    def __init__(self, params: TwoPhaseParams, theta_td0: float) -> None:
+        self.params = params
+        self.raibert = RaibertState(theta_td0)
+        self.pid_state = PIDState()
+        self.reset()
+
+    def reset(self) -> None:
+        self.raibert.reset()
+        self.pid_state.reset()
+        self.theta_vp = self.params.theta_vp1
+        self.phase = ControlPhase.VP_PID
+        self.stage = 0
+        self.steps_in_phase = 0  # steps in the current stage (phase 1) or in phase 2
+        self.count = 0  # consecutive steps meeting the current criterion
+        self.last_apex: ApexState | None = None
+        self.last_change = math.inf
+        self.switch_distance = math.inf
+        self.guard_active = False
+
+    @property
+    def theta_td(self) -> float:
+        return self.raibert.theta_td
+
+    @property
+    def vp(self) -> VirtualPoint:
+        return VirtualPoint(self.params.r_vp, self.theta_vp)
+
+    @property
+    def pid(self) -> PIDGains | None:
+        if self.phase is ControlPhase.VP_PID or (
+            self.phase is ControlPhase.CONVERGED and self.params.max_steps_adapt == 0
+        ):
+            return self.params.stages[self.stage].pid  # (a run that ended in phase 1 keeps its PID)
+        return None
+
+    @property
+    def out_of_steps(self) -> bool:
+        p = self.params
+        if self.phase is ControlPhase.VP_PID:
+            return self.steps_in_phase >= p.max_steps_stage
+        if self.phase is ControlPhase.VP_ADAPT:
+            return self.steps_in_phase >= p.max_steps_adapt
+        return False
+
+    def start_adaptation(self) -> None:
+        """The hand-over: PID off; the VP angle is set to theta_vp2 (or kept) and the adaptation starts from it."""
+        if self.params.theta_vp2 is not None:
+            self.theta_vp = self.params.theta_vp2
+        self.phase = ControlPhase.VP_ADAPT if self.params.max_steps_adapt > 0 else ControlPhase.CONVERGED
+        self.steps_in_phase = 0
+        self.count = 0
+        self.pid_state.reset()
+
+    def on_apex(self, apex: ApexState, mean_theta: float | None) -> ControlPhase:
+        """Decide the next step at a new apex. `mean_theta`: mean pitch of the step that ended here (None at the
+        start apex)."""
+        p = self.params
+        prev = self.last_apex
+        td_old, vp_old = self.raibert.theta_td, self.theta_vp
+        # The adaptation keeps running after convergence: with the VP angle frozen the VP gait is (in this
+        # model, at some conditions) open-loop unstable, e.g. |lambda| = 1.03 at 10 m/s, r_vp = 0.2.
+        if self.phase in (ControlPhase.VP_ADAPT, ControlPhase.CONVERGED) and mean_theta is not None:
+            vp = vp_angle_update(self.theta_vp, mean_theta, p.theta_des, p.r_vp, p.k_vp)
+            if p.k_w != 0.0 and prev is not None:
+                vp += p.k_w * (apex.theta_dot - prev.theta_dot)
+            self.theta_vp = min(max(vp, -math.pi / 2), math.pi / 2)
+        gains = p.stages[self.stage].raibert if self.phase is ControlPhase.VP_PID else p.raibert2
+        if self.phase is ControlPhase.CONVERGED and p.max_steps_adapt == 0:
+            gains = p.stages[-1].raibert  # a run that ended in phase 1 (r_vp = 0) keeps its phase-1 law
+        self.raibert.update(apex, p.speed, gains)
+        self.guard_active = False
+        if p.clearance_guard is not None:
+            s = (apex.y - p.r_hc * math.cos(apex.theta) - p.clearance_guard) / p.l0
+            td_max = math.asin(min(max(s, -1.0), 1.0))
+            if self.raibert.theta_td > td_max:
+                self.raibert.theta_td = td_max
+                self.guard_active = True
+        self.last_apex = apex
+        if prev is None:  # the start apex: no step yet
+            return self.phase
+        self.steps_in_phase += 1
+        change = max(_apex_dist(apex, prev), abs(self.raibert.theta_td - td_old), abs(self.theta_vp - vp_old))
+        self.last_change = change
+        if self.phase is ControlPhase.VP_PID:
+            st = p.stages[self.stage]
+            if st.ref is not None:
+                y, xd, th, thd, td = st.ref
+                d = max(_apex_dist(apex, ApexState(y, xd, th, thd)), abs(self.raibert.theta_td - td))
+            else:
+                d = change
+            self.switch_distance = d
+            self.count = self.count + 1 if d < (st.tol if st.tol is not None else p.switch_tol) else 0
+            if self.count >= p.switch_steps:
+                if self.stage + 1 < len(p.stages):
+                    self.stage += 1  # next PID stage: the PID integral restarts
+                    self.steps_in_phase = 0
+                    self.count = 0
+                    self.pid_state.reset()
+                else:
+                    self.start_adaptation()
+        elif self.phase is ControlPhase.VP_ADAPT:
+            self.count = self.count + 1 if change < p.settle_tol else 0
+            if self.count >= p.settle_steps:
+                self.phase = ControlPhase.CONVERGED
+        return self.phase

@@ -1,0 +1,345 @@
+"""How robust a gait is under its controller: the basin of kicked apex states, and the largest ground steps.
+
+Both tests run the loop the designed controller ends in (`run_paper_procedure`): for a VP off the CoM the
+adaptation phase (PID off, Eq. 7 [+ k_w], Raibert law with the designed gains), for a VP at the CoM the last VP +
+PID stage. The running gait is disturbed at an apex, and the loop runs until the state is back on the orbit, the
+runner falls, or `max_steps` pass.
+
+- **Basin** (`basin`): the gait runs on its orbit and, at an apex, the state (apex height, forward speed, pitch,
+  pitch rate) is replaced by a quasi-random one (scrambled Sobol points, seeded) in `BasinRanges` around the
+  orbit's; the controller keeps its angles and sees the kicked apex as the change from the orbit's apex.
+- **Ground step** (`step_limit`): the gait runs on its orbit; the ground changes by Δh (down or up) at the foot's
+  horizontal position at an apex, so the whole descent is over the new level and the foot lands on it (the
+  touch-down event is on the ground under the foot, `tslip_mj.core.terrain`). Bisection on Δh to `STEP_RESOLUTION`
+  finds the largest step after which the loop returns to the orbit (assuming the outcome is monotone in Δh).
+
+The controller sees the apex height above the ground under the CoM (what a leg-length sensor gives), so after a
+step the orbit it returns to is the same gait on the new level. "Back on the orbit": the scaled distance
+max_i |s_i - s*_i| / TYPICAL_i of (apex height above ground, speed, pitch, pitch rate, touch-down angle, VP angle)
+below `RETURN_TOL` for `RETURN_STEPS` consecutive apexes.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..controllers.state import ApexState
+from ..controllers.two_phase import TwoPhaseController, TwoPhaseParams
+from ..controllers.validation import check_int, check_range
+from ..core.params import SimConfig, TSLIPParams
+from ..core.sim import Simulation, StepResult, run_steps
+from ..core.terrain import Terrain
+from .control_design import TYPICAL
+
+RETURN_TOL = 0.01  # scaled distance to the orbit that counts as back on it (0.1 mm, 1 mm/s, 0.01 deg, ...)
+RETURN_STEPS = 3  # consecutive apexes within RETURN_TOL
+MAX_STEPS = 1500  # apex-to-apex steps before a trial is a timeout
+STEP_RESOLUTION = 1e-3  # m, bisection of the ground step
+STEP_DOWN_MAX = 0.5  # m, largest step down searched
+STEP_UP_MAX = 0.2  # m, largest step up searched
+
+OUTCOMES = ("returned", "fell", "timeout")
+
+
+@dataclass(frozen=True)
+class BasinRanges:
+    """Half-widths of the box of kicked apex states around the orbit's (uniform in each)."""
+
+    y: float = 0.01  # m, apex height
+    x_dot_fraction: float = 0.02  # of the speed
+    theta: float = math.radians(5.0)  # rad
+    theta_dot: float = math.radians(30.0)  # rad/s
+
+    def __post_init__(self) -> None:
+        check_range("basin y range", self.y, 0.0, 0.5, "m")
+        check_range("basin x_dot_fraction", self.x_dot_fraction, 0.0, 0.9)
+        check_range("basin theta range", self.theta, 0.0, math.pi / 2, "rad")
+        check_range("basin theta_dot range", self.theta_dot, 0.0, 20.0, "rad/s")
+
+    def half_widths(self, speed: float) -> np.ndarray:
+        """(y, x_dot, theta, theta_dot) half-widths in SI units."""
+        return np.array([self.y, self.x_dot_fraction * speed, self.theta, self.theta_dot])
+
+    def as_dict(self, speed: float) -> dict[str, float]:
+        """The ranges in the units of the reports (m, m/s, deg, deg/s): +- these around the orbit."""
+        return {
+            "y_m": self.y,
+            "x_dot_m_s": self.x_dot_fraction * speed,
+            "theta_deg": math.degrees(self.theta),
+            "theta_dot_deg_s": math.degrees(self.theta_dot),
+        }
+
+
+@dataclass(frozen=True)
+class SteadyLoop:
+    """The controller that keeps a gait and the gait's orbit: what the robustness tests disturb."""
+
+    params: TSLIPParams
+    config: SimConfig
+    design: TwoPhaseParams
+    apex: ApexState  # the orbit's apex (on level ground at 0)
+    theta_td: float
+    theta_vp: float
+
+    @property
+    def target(self) -> np.ndarray:
+        a = self.apex
+        return np.array([a.y, a.x_dot, a.theta, a.theta_dot, self.theta_td, self.theta_vp])
+
+    @property
+    def states(self) -> list[int]:
+        """The states the distance counts: a VP at the CoM has no VP angle."""
+        return [0, 1, 2, 3, 4] if self.design.r_vp == 0.0 else [0, 1, 2, 3, 4, 5]
+
+    def controller(self) -> TwoPhaseController:
+        """The controller in the loop the gait runs in, at the orbit's angles, having seen the orbit's apex."""
+        pc = TwoPhaseController(self.design, self.theta_td)
+        if self.design.max_steps_adapt == 0:  # VP at the CoM: the last VP + PID stage keeps the gait
+            pc.stage = len(self.design.stages) - 1
+        else:
+            pc.start_adaptation()
+            pc.theta_vp = self.theta_vp
+        pc.raibert.prev = self.apex
+        pc.last_apex = self.apex
+        return pc
+
+    def distance(self, rel: ApexState, pc: TwoPhaseController) -> float:
+        s = np.array([rel.y, rel.x_dot, rel.theta, rel.theta_dot, pc.theta_td, pc.theta_vp])
+        i = self.states
+        return float(np.max(np.abs(s[i] - self.target[i]) / TYPICAL[i]))
+
+
+@dataclass
+class Trial:
+    """One disturbed run: its start (apex height above the ground, speed, pitch, pitch rate), outcome, steps."""
+
+    start: ApexState
+    outcome: str = "timeout"  # one of OUTCOMES
+    steps: int = 0  # to return (returned), before the fall (fell), or run (timeout)
+    reason: str = ""
+    distance: list[float] = field(default_factory=list)  # scaled distance to the orbit after each step
+
+    def as_dict(self) -> dict:
+        a = self.start
+        return {
+            "y_m": a.y,
+            "x_dot_m_s": a.x_dot,
+            "theta_deg": math.degrees(a.theta),
+            "theta_dot_deg_s": math.degrees(a.theta_dot),
+            "outcome": self.outcome,
+            "steps": self.steps,
+            "reason": self.reason,
+        }
+
+
+class _Run:
+    """One trial in progress: its simulation, controller and bookkeeping (advanced a step at a time)."""
+
+    def __init__(self, loop: SteadyLoop, start: ApexState, terrain: Terrain | None, on_step=None) -> None:
+        self.loop, self.trial = loop, Trial(start)
+        self.pc = loop.controller()
+        self.pc.on_apex(start, None)  # the decision at the kicked apex (the previous apex was the orbit's)
+        self.sim = Simulation(loop.params, loop.config)
+        self.sim.reset(start, self.pc.theta_td)
+        if terrain is not None:
+            self.sim.set_terrain(terrain)
+        self.within = 0
+        self.done = False
+        self.on_step = on_step
+
+    def settings(self):
+        pc = self.pc
+        return pc.theta_td, pc.vp, pc.pid, pc.pid_state
+
+    def after(self, res: StepResult) -> None:
+        t = self.trial
+        t.steps += 1
+        if not res.ok:
+            t.outcome, t.reason, self.done = "fell", res.reason, True
+            return
+        end = res.end
+        rel = ApexState(end.y - self.sim.terrain.height(end.x), end.x_dot, end.theta, end.theta_dot, end.x)
+        self.pc.on_apex(rel, res.mean_theta)
+        d = self.loop.distance(rel, self.pc)
+        t.distance.append(d)
+        if self.on_step is not None:
+            self.on_step(self, res)
+        self.within = self.within + 1 if d < RETURN_TOL else 0
+        if self.within >= RETURN_STEPS:
+            t.outcome, self.done = "returned", True
+        elif not math.isfinite(d):
+            t.outcome, t.reason, self.done = "fell", "the state diverged", True
+        elif t.steps >= MAX_STEPS:
+            t.outcome, t.reason, self.done = "timeout", f"not back on the orbit in {MAX_STEPS} steps", True
+
+
+def run_trials(
+    loop: SteadyLoop,
+    starts: list[ApexState],
+    terrains: list[Terrain | None] | None = None,
+    on_step: Callable | None = None,
+) -> list[Trial]:
+    """Run the loop from each start until it returns, falls or times out; the simulations step together
+    (`run_steps`: numba threads), each deciding at its own apexes."""
+    terrains = terrains if terrains is not None else [None] * len(starts)
+    runs = [_Run(loop, s, t, on_step) for s, t in zip(starts, terrains, strict=True)]
+    theta_des = loop.design.theta_des
+    while True:
+        active = [r for r in runs if not r.done]
+        if not active:
+            break
+        settings = [r.settings() for r in active]
+        results = run_steps(
+            [r.sim for r in active],
+            [s[0] for s in settings],
+            [s[1] for s in settings],
+            [s[2] for s in settings],
+            theta_des,
+            [s[3] for s in settings],
+        )
+        for r, res in zip(active, results, strict=True):
+            r.after(res)
+    return [r.trial for r in runs]
+
+
+# --- the basin ------------------------------------------------------------------------------------------------
+@dataclass
+class BasinResult:
+    ranges: BasinRanges
+    speed: float
+    trials: list[Trial]
+
+    @property
+    def n(self) -> int:
+        return len(self.trials)
+
+    @property
+    def fraction(self) -> float:
+        """Share of the trials that returned to the orbit."""
+        return sum(t.outcome == "returned" for t in self.trials) / self.n if self.trials else math.nan
+
+    @property
+    def steps_median(self) -> float | None:
+        steps = [t.steps for t in self.trials if t.outcome == "returned"]
+        return float(np.median(steps)) if steps else None
+
+    def summary(self) -> dict:
+        counts = {o: sum(t.outcome == o for t in self.trials) for o in OUTCOMES}
+        return {
+            "fraction": self.fraction,
+            "n": self.n,
+            "steps_median": self.steps_median,
+            "outcomes": counts,
+            "ranges": self.ranges.as_dict(self.speed),
+        }
+
+
+def sobol_starts(loop: SteadyLoop, n: int, seed: int, ranges: BasinRanges, dims: tuple[int, ...] = (0, 1, 2, 3)):
+    """n kicked apex states: scrambled Sobol points (seeded) in the box around the orbit's apex, in the
+    coordinates `dims` of (y, x_dot, theta, theta_dot); the others stay at the orbit's."""
+    from scipy.stats import qmc
+
+    sampler = qmc.Sobol(d=len(dims), scramble=True, seed=seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # balance properties need a power of 2: any n is fine here
+        u = sampler.random(n)
+    a = loop.apex
+    centre = np.array([a.y, a.x_dot, a.theta, a.theta_dot])
+    half = ranges.half_widths(loop.design.speed)
+    out = []
+    for row in u:
+        s = centre.copy()
+        s[list(dims)] += (2.0 * row - 1.0) * half[list(dims)]
+        out.append(ApexState(float(s[0]), float(s[1]), float(s[2]), float(s[3])))
+    return out
+
+
+def basin(
+    loop: SteadyLoop,
+    n: int = 64,
+    seed: int = 0,
+    ranges: BasinRanges | None = None,
+    dims: tuple[int, ...] = (0, 1, 2, 3),
+    on_step: Callable | None = None,
+) -> BasinResult:
+    """The basin test (module docstring): n Sobol-sampled kicked apexes, each run until it returns, falls or
+    times out. `dims` picks the kicked coordinates (e.g. (2, 3): a pitch x pitch-rate slice)."""
+    check_int("trials", n, 1, 100_000)
+    ranges = ranges or BasinRanges()
+    starts = sobol_starts(loop, n, seed, ranges, dims)
+    return BasinResult(ranges, loop.design.speed, run_trials(loop, starts, on_step=on_step))
+
+
+# --- ground steps ---------------------------------------------------------------------------------------------
+def step_terrain(loop: SteadyLoop, dh: float) -> Terrain:
+    """The ground step of height dh (> 0 up, < 0 down) at the foot's horizontal position at the orbit's apex."""
+    sim = Simulation(loop.params, loop.config)
+    sim.reset(loop.apex, loop.theta_td)
+    foot_x, _ = sim.tmodel.foot_position(sim.data)
+    return Terrain.step(foot_x, dh)
+
+
+@dataclass
+class StepLimit:
+    """The largest ground step (m) after which the loop returned, and the evidence of the search."""
+
+    direction: str  # "down" or "up"
+    largest_m: float  # largest Δh that returned (0.0 if even STEP_RESOLUTION failed)
+    bound_m: float | None  # smallest Δh that did not return (None: even the search's maximum returned)
+    tried: list[tuple[float, str, int]]  # (Δh, outcome, steps) of every run, in order
+    failure: str = ""  # why the run at bound_m did not return
+
+    def as_dict(self) -> dict:
+        return {
+            "direction": self.direction,
+            "largest_m": self.largest_m,
+            "bound_m": self.bound_m,
+            "failure": self.failure,
+            "tried": [{"dh_m": h, "outcome": o, "steps": s} for h, o, s in self.tried],
+        }
+
+
+def step_limit(
+    loop: SteadyLoop, direction: str, resolution: float = STEP_RESOLUTION, maximum: float | None = None
+) -> StepLimit:
+    """Bisection for the largest step `direction` ("down"/"up") after which the loop returns to the orbit."""
+    if direction not in ("down", "up"):
+        raise ValueError(f"direction = {direction!r} is not allowed: choose down or up")
+    sign = -1.0 if direction == "down" else 1.0
+    hi = maximum if maximum is not None else (STEP_DOWN_MAX if direction == "down" else STEP_UP_MAX)
+    check_range("resolution", resolution, 1e-6, 0.1, "m")
+    tried: list[tuple[float, str, int]] = []
+    reasons: dict[float, str] = {}
+
+    def returns(h: float) -> bool:
+        trial = run_trials(loop, [loop.apex], [step_terrain(loop, sign * h)])[0]
+        tried.append((h, trial.outcome, trial.steps))
+        reasons[h] = trial.reason
+        return trial.outcome == "returned"
+
+    if returns(hi):
+        return StepLimit(direction, hi, None, tried)
+    lo = 0.0
+    while hi - lo > resolution:
+        mid = round(round(0.5 * (lo + hi) / resolution) * resolution, 9)  # on the resolution's grid
+        if not lo < mid < hi:
+            mid = 0.5 * (lo + hi)
+        if returns(mid):
+            lo = mid
+        else:
+            hi = mid
+    return StepLimit(direction, lo, hi, tried, reasons.get(hi, ""))
+
+
+def steady_loop(procedure, config: SimConfig | None = None) -> SteadyLoop | None:
+    """The SteadyLoop of a `run_paper_procedure` result (run with `config`) whose run converged, else None."""
+    g = procedure.gait
+    if not g.ok or procedure.params is None:
+        return None
+    vp = g.theta_vp if g.r_vp != 0.0 else 0.0
+    return SteadyLoop(g.params, config or SimConfig(), procedure.params, g.apex, g.theta_td, vp)
