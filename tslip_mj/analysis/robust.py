@@ -68,10 +68,10 @@ class BasinRanges:
     def as_dict(self, speed: float) -> dict[str, float]:
         """The ranges in the units of the reports (m, m/s, deg, deg/s): +- these around the orbit."""
         return {
-            "y_m": self.y,
-            "x_dot_m_s": self.x_dot_fraction * speed,
-            "theta_deg": math.degrees(self.theta),
-            "theta_dot_deg_s": math.degrees(self.theta_dot),
+            "y_m": round(self.y, 12),
+            "x_dot_m_s": round(self.x_dot_fraction * speed, 12),
+            "theta_deg": round(math.degrees(self.theta), 12),
+            "theta_dot_deg_s": round(math.degrees(self.theta_dot), 12),
         }
 
 
@@ -166,7 +166,8 @@ class _Run:
         rel = ApexState(end.y - self.sim.terrain.height(end.x), end.x_dot, end.theta, end.theta_dot, end.x)
         self.pc.on_apex(rel, res.mean_theta)
         d = self.loop.distance(rel, self.pc)
-        t.distance.append(d)
+        if math.isfinite(d):
+            t.distance.append(d)
         if self.on_step is not None:
             self.on_step(self, res)
         self.within = self.within + 1 if d < RETURN_TOL else 0
@@ -343,3 +344,105 @@ def steady_loop(procedure, config: SimConfig | None = None) -> SteadyLoop | None
         return None
     vp = g.theta_vp if g.r_vp != 0.0 else 0.0
     return SteadyLoop(g.params, config or SimConfig(), procedure.params, g.apex, g.theta_td, vp)
+
+
+def record_run(loop: SteadyLoop, start: ApexState, terrain: Terrain | None, max_steps: int = MAX_STEPS):
+    """One trial run step by step with every step recorded (for the Rerun recording): (Trial, [StepResult])."""
+    run = _Run(loop, start, terrain)
+    steps: list[StepResult] = []
+    while not run.done and len(steps) < max_steps:
+        theta_td, vp, pid, pid_state = run.settings()
+        res = run.sim.run_step(theta_td, vp, pid, loop.design.theta_des, pid_state=pid_state, record=True)
+        steps.append(res)
+        run.after(res)
+    return run.trial, steps
+
+
+# --- the whole test of one condition --------------------------------------------------------------------------
+SLICE_DIMS = (2, 3)  # the basin slice: pitch x pitch rate, apex height and speed at the orbit's
+
+
+def robustness(
+    params: TSLIPParams,
+    speed: float,
+    r_vp: float,
+    theta_des: float = math.radians(-10.0),
+    config: SimConfig | None = None,
+    trials: int = 64,
+    seed: int = 0,
+    slice_trials: int = 0,
+    ranges: BasinRanges | None = None,
+    procedure=None,
+    on_stage: Callable[[str], None] | None = None,
+) -> tuple[dict, SteadyLoop | None, dict]:
+    """Design and run the controller, then the basin (and its pitch x pitch-rate slice) and both step limits.
+
+    Returns (summary, loop, details): `summary` holds the plain values of the reports (`status`, `reason`,
+    `speed`, `r_vp`, `controller_variant`, `controller_steps`, `basin` {fraction, n, steps_median, outcomes,
+    ranges}, `step_down_max_m`, `step_up_max_m`, ...), `details` every trial and every tried step height.
+    """
+    import time
+
+    from .procedure import run_paper_procedure
+
+    config = config or SimConfig()
+    check_int("trials", trials, 1, 100_000)
+    check_int("slice_trials", slice_trials, 0, 100_000)
+    ranges = ranges or BasinRanges()
+    stage = on_stage or (lambda _name: None)
+    t0 = time.perf_counter()
+    seconds: dict[str, float] = {}
+    if procedure is None:
+        stage("design and run of the controller")
+        procedure = run_paper_procedure(params, speed, r_vp, theta_des, config)
+    seconds["controller"] = time.perf_counter() - t0
+    g = procedure.gait
+    summary: dict = {
+        "status": g.status.value,
+        "reason": g.reason,
+        "speed": speed,
+        "r_vp": r_vp,
+        "controller_variant": g.controller_variant or None,
+        "controller_steps": g.controller_steps,
+        "floquet_abs_max": _finite(g.floquet_abs_max) if g.ok else None,
+        "basin": None,
+        "basin_slice": None,
+        "step_down_max_m": None,
+        "step_up_max_m": None,
+        "seed": seed,
+    }
+    details: dict = {"trials": [], "slice_trials": [], "step_down": None, "step_up": None}
+    loop = steady_loop(procedure, config)
+    if loop is None:
+        summary["seconds"] = seconds
+        return summary, None, details
+    t = time.perf_counter()
+    stage(f"basin: {trials} kicked apexes")
+    b = basin(loop, trials, seed, ranges)
+    summary["basin"] = b.summary()
+    details["trials"] = [tr.as_dict() for tr in b.trials]
+    details["trial_distances"] = [tr.distance for tr in b.trials]
+    seconds["basin"] = time.perf_counter() - t
+    if slice_trials:
+        t = time.perf_counter()
+        stage(f"basin slice (pitch x pitch rate): {slice_trials} kicked apexes")
+        s = basin(loop, slice_trials, seed + 1, ranges, dims=SLICE_DIMS)
+        summary["basin_slice"] = s.summary()
+        details["slice_trials"] = [tr.as_dict() for tr in s.trials]
+        seconds["basin_slice"] = time.perf_counter() - t
+    for direction in ("down", "up"):
+        t = time.perf_counter()
+        stage(f"largest step {direction} (bisection to {STEP_RESOLUTION * 1e3:g} mm)")
+        lim = step_limit(loop, direction)
+        summary[f"step_{direction}_max_m"] = lim.largest_m
+        summary[f"step_{direction}_capped"] = lim.bound_m is None
+        summary[f"step_{direction}_failure"] = lim.failure
+        details[f"step_{direction}"] = lim.as_dict()
+        seconds[f"step_{direction}"] = time.perf_counter() - t
+    seconds["total"] = time.perf_counter() - t0
+    summary["seconds"] = seconds
+    return summary, loop, details
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None

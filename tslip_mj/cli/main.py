@@ -1,4 +1,4 @@
-"""`tslip` command line: run one gait, the paper study, figures, report, viewer, benchmark, damping tuning.
+"""`tslip` command line: run one gait, its robustness, the paper study, figures, report, viewer, benchmark, tuning.
 
 Exit codes: 0 success (a steady gait for `run`), 1 no gait / a failed job, 2 bad input.
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import bench, export_model, outputs, run, study, tune
+from . import bench, export_model, outputs, robust, run, study, tune
 from .common import InputError, join_negative_values
 
 
@@ -16,6 +16,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tslip", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     run.add_parser(sub)
+    robust.add_parser(sub)
     study.add_parser(sub)
     outputs.add_parsers(sub)
     bench.add_parser(sub)

@@ -12,10 +12,10 @@ from ..core.params import DAMPING_LAWS
 from ..core.status import Status
 from ..outputs.figures import make_figures
 from ..outputs.report import make_report
-from ..study.runner import run_study
+from ..study.runner import RobustOptions, run_study
 from ..study.spec import StudySpec, spec_from_toml
 from ..study.storage import read_table
-from .common import InputError, float_list
+from .common import InputError, bounded_int, float_list
 
 
 def add_parser(sub) -> None:
@@ -33,6 +33,18 @@ def add_parser(sub) -> None:
         "--reuse-stale",
         action="store_true",
         help="keep results an older version of tslip-mj computed in this folder (default: compute them again)",
+    )
+    p.add_argument(
+        "--robust",
+        action="store_true",
+        help="also the robustness test of every gait: the designed controller's run, its basin, the largest ground "
+        "steps (robustness.csv, robust/; minutes)",
+    )
+    p.add_argument(
+        "--robust-trials",
+        type=bounded_int("--robust-trials", 1, 100_000),
+        default=RobustOptions.trials,
+        help=f"kicked apexes per condition for --robust (default {RobustOptions.trials})",
     )
     p.set_defaults(func=main)
 
@@ -54,8 +66,14 @@ def main(args: argparse.Namespace) -> int:
         raise InputError(f"--workers = {args.workers} is out of range: allowed [1, 512]")
     spec = dataclasses.replace(spec, **changes)
     t0 = time.monotonic()
+    robust = RobustOptions(trials=args.robust_trials) if args.robust else None
     table = run_study(
-        spec, Path(args.out), workers=args.workers, scheduler=args.scheduler, reuse_stale=args.reuse_stale
+        spec,
+        Path(args.out),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        reuse_stale=args.reuse_stale,
+        robust=robust,
     )
     rows = read_table(table)
     ok = sum(r["status"] == Status.OK for r in rows)

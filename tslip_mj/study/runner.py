@@ -22,13 +22,14 @@ import signal
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from .. import fileio
 from ..core.status import Status
 from . import storage
 from .spec import StudySpec, provenance
-from .tasks import EXTRAS, EXTRAS_SPEED, chain_task, extras_task, tune_task
+from .tasks import EXTRAS, EXTRAS_SPEED, chain_task, extras_task, robust_key, robust_task, tune_task
 
 PROGRESS_PERIOD = 1.0  # s between progress refreshes
 
@@ -201,8 +202,10 @@ def run_study(
     progress: bool = True,
     extras: bool = True,
     reuse_stale: bool = False,
+    robust: RobustOptions | None = None,
 ) -> Path:
-    """Run (or resume) a study into `out`; return the path of results.csv."""
+    """Run (or resume) a study into `out`; return the path of results.csv. With `robust`, then the robustness
+    test of every condition with a gait (robust/<id>.json, robustness.csv), resumable like the rest."""
     out = Path(out)
     if str(out) in ("", "."):
         raise ValueError(f"--out {str(out)!r}: give the study's own folder (e.g. results/study)")
@@ -211,7 +214,7 @@ def run_study(
     if out.is_dir() and (out / storage.RESULT_FILE).exists():
         raise ValueError(f"--out {out}: a `tslip run --out` folder (one condition), not a study folder")
     try:
-        for sub in (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR):
+        for sub in (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR, storage.ROBUST_DIR):
             (out / sub).mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ValueError(f"--out {out}: cannot create the folder ({e.strerror})") from None
@@ -224,9 +227,73 @@ def run_study(
             "wait for it to finish or choose another --out folder"
         ) from None
     try:
-        return _run_locked(spec, out, workers, scheduler, executor, progress, extras, reuse_stale)
+        table = _run_locked(spec, out, workers, scheduler, executor, progress, extras, reuse_stale)
+        if robust is not None:
+            _run_robust(spec, out, workers, scheduler, executor, progress, robust)
+        return table
     finally:
         lock.release()
+
+
+@dataclass(frozen=True)
+class RobustOptions:
+    """Settings of `tslip study --robust`: kicked apexes per condition and the Sobol seed."""
+
+    trials: int = 32
+    seed: int = 0
+
+
+def _run_robust(spec, out, workers, scheduler, executor, progress, options: RobustOptions) -> Path:
+    """The robustness test of every condition that has a gait, then robustness.csv from the saved results."""
+    from tqdm import tqdm
+
+    hashes = (spec.inputs_hash(),)
+    key = robust_key(spec, options.trials, options.seed)
+    todo, done = [], []
+    for v, r in spec.conditions:
+        cid = storage.condition_id(v, r)
+        rec = storage.read_result(out, cid, hashes)
+        if rec is None or rec["status"] != Status.OK:
+            continue
+        if storage.read_robust(out, cid, key, on_problem=lambda m: print(f"tslip study: {m}", file=sys.stderr)):
+            done.append(cid)
+        else:
+            todo.append((v, r, rec["params"]["c"]))
+    own = executor is None
+    client = None
+    if own and todo:
+        executor, client = make_executor(workers, scheduler)
+    errors = []
+    bar = tqdm(total=len(todo) + len(done), initial=len(done), desc="robustness", unit=" conditions",
+               disable=not progress, file=sys.stderr)  # fmt: skip
+    try:
+        pending = {
+            executor.submit(robust_task, spec, v, r, c, str(out), options.trials, options.seed): (v, r)
+            for v, r, c in todo
+        }
+        for fut in cf.as_completed(pending):
+            v, r = pending[fut]
+            try:
+                fut.result()
+            except Exception as e:  # the others go on; this condition has no robustness row
+                errors.append(f"robustness at {v:g} m/s, r_VP {r:+g} m raised {type(e).__name__}: {e}")
+            bar.update(1)
+    finally:
+        bar.close()
+        if own and todo:
+            if client is not None:
+                executor.shutdown(wait=True)
+                client.close()
+            else:
+                executor.shutdown(wait=True, cancel_futures=True)
+    for e in errors:
+        print(f"tslip study: {e}", file=sys.stderr)
+    recs = []
+    for v, r in sorted(spec.conditions):
+        rec = storage.read_robust(out, storage.condition_id(v, r), key)
+        if rec is not None:
+            recs.append(rec)
+    return storage.write_robust_table(out / storage.ROBUST_TABLE_FILE, recs)
 
 
 def _run_locked(spec, out, workers, scheduler, executor, progress, extras, reuse_stale) -> Path:

@@ -4,12 +4,15 @@
 - `chain_task`: the conditions of one speed and one sign of r_VP, solved outwards from the r_VP = 0 orbit
   (each solved orbit warm-starts the next).
 - `extras_task`: the comparison gaits the figures need beyond the grid.
+- `robust_task` (`tslip study --robust`): the designed controller's run, basin and ground-step limits of one
+  condition.
 
 A finished result found in the folder (same inputs) is reused, never recomputed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -223,3 +226,56 @@ def extras_task(
     rec = condition_record(gait, spec, cid, {"extra": name})
     storage.write_condition(root_p, cid, rec, gait, folder=storage.EXTRAS_DIR)
     return cid
+
+
+def robust_key(spec: StudySpec, trials: int, seed: int) -> str:
+    """What a robustness result depends on: the study's inputs and the test's settings."""
+    import hashlib
+    import json
+
+    from ..analysis import robust
+
+    settings = {
+        "inputs": spec.inputs_hash(),
+        "trials": trials,
+        "seed": seed,
+        "ranges": dataclasses.asdict(robust.BasinRanges()),
+        "return": [robust.RETURN_TOL, robust.RETURN_STEPS, robust.MAX_STEPS],
+        "steps": [robust.STEP_RESOLUTION, robust.STEP_DOWN_MAX, robust.STEP_UP_MAX],
+    }
+    return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def robust_task(spec: StudySpec, speed: float, r_vp: float, c: float, root: str, trials: int, seed: int) -> str:
+    """The robustness test of one condition (`tslip_mj.analysis.robust.robustness`), written to robust/<id>.json.
+
+    A result with the same key already in the folder is reused."""
+    from ..analysis.robust import robustness
+
+    root_p = Path(root)
+    cid = storage.condition_id(speed, r_vp)
+    key = robust_key(spec, trials, seed)
+    if storage.read_robust(root_p, cid, key) is not None:
+        return cid
+    params = spec.params.replace(c=c, damping=spec.damping)
+    summary, loop, details = robustness(params, speed, r_vp, spec.theta_des, spec.config, trials, seed)
+    rec = robust_record(summary, loop, details)
+    rec.update({"condition_id": cid, "robust_key": key, "c": c, "provenance": provenance(spec.config)})
+    fileio.write_json(storage.robust_path(root_p, cid), rec)
+    return cid
+
+
+def robust_record(summary: dict, loop, details: dict) -> dict:
+    """The saved form of a robustness result (`tslip robust --out` and `tslip study --robust` alike)."""
+    apex = None
+    if loop is not None:
+        a = loop.apex
+        apex = {
+            "y_m": a.y,
+            "x_dot_m_s": a.x_dot,
+            "theta_deg": math.degrees(a.theta),
+            "theta_dot_deg_s": math.degrees(a.theta_dot),
+            "theta_td_deg": math.degrees(loop.theta_td),
+            "theta_vp_deg": math.degrees(loop.theta_vp),
+        }
+    return {"summary": summary, "orbit_apex": apex, "details": details}

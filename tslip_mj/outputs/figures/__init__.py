@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ...study.storage import StudyData
 from .data import stance_phase_pct, stride_from_touchdown
+from .robust_figures import fig_robustness_vs_radius, robustness_rows
 from .series_figures import (
     fig_damping_linear_vs_bilinear,
     fig_grf_damping_hip_parts,
@@ -46,6 +47,8 @@ def make_figures(root: Path) -> list[Path]:
     paths: list[Path] = []
     for fig in FIGURES:
         paths += fig(study, out)
+    if robustness_rows(study) is not None:  # tslip study --robust
+        paths += fig_robustness_vs_radius(study, out)
     return paths
 
 

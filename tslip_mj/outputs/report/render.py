@@ -12,6 +12,7 @@ from markdown_it import MarkdownIt
 
 from ...study.storage import EXTRAS_DIR, StudyData
 from ..figures import FIGURES_DIR
+from ..figures.robust_figures import robustness_rows
 from .claim import Claim
 from .readings import (
     VP_TOL,
@@ -24,6 +25,7 @@ from .readings import (
     vp_estimate_on_target,
     vp_estimate_readings,
 )
+from .robustness import robustness_section
 from .rows import ANGLE_TOL_DEG, REL_TOL, by_condition, fmt, span, with_gait
 
 Block = list[str]
@@ -288,6 +290,7 @@ def render_markdown(study: StudyData, rows: list[dict], claims: list[Claim]) -> 
         excursion_section(rows, study.speeds),
         vp_estimate_section(rows),
         stability_section(rows, study.speeds, study.radii),
+        robustness_section(robustness_rows(study)),
         no_gait_section(rows),
         extras_section(study),
         figures_section(study.root),

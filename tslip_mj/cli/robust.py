@@ -1,0 +1,155 @@
+"""`tslip robust`: how robust one condition's gait is under its designed controller.
+
+Designs and runs the paper's controller (`tslip run --method controller`), then the basin of kicked apexes (Sobol
+points around the orbit: apex height, speed, pitch, pitch rate), a pitch x pitch-rate slice of it, and the largest
+ground step down and up after which the controller returns to the orbit (bisection to 1 mm); see
+`tslip_mj.analysis.robust`. Exit 0: measured; 1: the condition has no gait (or the controller does not reach it);
+2: bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from .. import fileio
+from ..analysis import robust
+from ..analysis.damping import default_damping
+from ..core.params import DAMPING_LAWS, TSLIPParams
+from ..study.tasks import robust_record
+from .common import InputError, bounded_int, finite_float, out_folder
+from .rerun_args import add_rerun_arguments, logger_from_args
+
+MAX_TRIALS = 100_000
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("robust", help="basin and ground-step limits of one gait under its designed controller")
+    p.add_argument("--speed", type=finite_float("--speed"), required=True, help="target apex speed, m/s")
+    p.add_argument("--r-vp", type=finite_float("--r-vp"), required=True, help="VP radius, m (< 0: below CoM)")
+    p.add_argument("--c", type=finite_float("--c"), default=None, help="damping coefficient (default per speed)")
+    p.add_argument("--damping", choices=DAMPING_LAWS, default="bilinear")
+    p.add_argument("--lean-deg", type=finite_float("--lean-deg"), default=10.0, help="desired forward lean, deg")
+    p.add_argument(
+        "--trials", type=bounded_int("--trials", 1, MAX_TRIALS), default=64, help="kicked apexes (default 64)"
+    )
+    p.add_argument(
+        "--slice-trials",
+        type=bounded_int("--slice-trials", 0, MAX_TRIALS),
+        default=None,
+        help="kicked apexes of the pitch x pitch-rate slice (default: as --trials; 0: none)",
+    )
+    p.add_argument("--seed", type=bounded_int("--seed", 0, 2**32 - 1), default=0, help="Sobol scrambling seed")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", default=None, help="folder for robust.json (every trial) and the figure robust.png/pdf")
+    add_rerun_arguments(p)
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    if not 0.0 < args.speed <= 20.0:
+        raise InputError(f"--speed = {args.speed} m/s is out of range: allowed (0, 20] m/s")
+    if abs(args.r_vp) > 2.0:
+        raise InputError(f"--r-vp = {args.r_vp} m is out of range: allowed [-2, 2] m")
+    if not -60.0 <= args.lean_deg <= 60.0:
+        raise InputError(f"--lean-deg = {args.lean_deg} deg is out of range: allowed [-60, 60] deg")
+    if args.c is not None and args.c < 0.0:
+        unit = "N*s/m^2" if args.damping == "bilinear" else "N*s/m"
+        raise InputError(f"--c = {args.c} {unit} is out of range: allowed [0, 1e+07] {unit}")
+    out = out_folder("--out", args.out)  # checked before the work: a bad path must not lose the result
+    c = args.c if args.c is not None else default_damping(args.speed, args.damping)
+    params = TSLIPParams(c=c, damping=args.damping)
+    slice_trials = args.trials if args.slice_trials is None else args.slice_trials
+    logger = logger_from_args(args, prefixes=robust_prefixes()) if _rerun_wanted(args) else None
+    try:
+        summary, loop, details = robust.robustness(
+            params,
+            args.speed,
+            args.r_vp,
+            -math.radians(args.lean_deg),
+            trials=args.trials,
+            seed=args.seed,
+            slice_trials=slice_trials,
+            on_stage=lambda text: print(f"tslip robust: {text}", file=sys.stderr),
+        )
+        summary.update({"c": c, "damping": args.damping, "lean_deg": args.lean_deg})
+        if logger is not None and loop is not None:
+            _log(logger, loop, details)
+    finally:
+        if logger is not None:
+            logger.close()
+    rec = robust_record(summary, loop, details)
+    if out is not None:
+        fileio.write_json(out / "robust.json", rec)
+        from ..outputs.figures.robust_figures import fig_robust_condition
+        from ..study.storage import read_json
+
+        for path in fig_robust_condition(read_json(out / "robust.json"), out):  # drawn from the saved file
+            print(path, file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_summary(summary))
+    return 0 if loop is not None else 1
+
+
+def robust_prefixes() -> tuple[str, ...]:
+    from ..outputs.rerun.robust import STEP_PREFIXES
+
+    return STEP_PREFIXES
+
+
+def _rerun_wanted(args: argparse.Namespace) -> bool:
+    return bool(args.rerun or args.rrd or args.rerun_serve)
+
+
+def _log(logger, loop: robust.SteadyLoop, details: dict) -> None:
+    """Every basin trial, and the runs after the largest steps down and up that returned (terrain drawn)."""
+    from ..outputs.rerun.robust import log_step_run, log_trials
+
+    log_trials(logger, details["trials"], details["trial_distances"])
+    for direction, prefix in (("down", "step_down/"), ("up", "step_up/")):
+        lim = details.get(f"step_{direction}")
+        if not lim or lim["largest_m"] <= 0.0:
+            continue
+        dh = lim["largest_m"] * (-1.0 if direction == "down" else 1.0)
+        terrain = robust.step_terrain(loop, dh)
+        _, steps = robust.record_run(loop, loop.apex, terrain)
+        log_step_run(logger, prefix, loop.params, steps, terrain)
+
+
+def _fmt(v, unit: str = "", digits: int = 3) -> str:
+    return "-" if v is None else f"{v:.{digits}g}{unit}"
+
+
+def format_summary(s: dict) -> str:
+    lines = [
+        f"speed {s['speed']:g} m/s, r_vp {s['r_vp']:+g} m: controller {s['status']}"
+        + (f" ({s['reason']})" if s["reason"] else "")
+        + (f", variant {s['controller_variant']}, {s['controller_steps']} steps" if s["controller_variant"] else ""),
+    ]
+    b = s.get("basin")
+    if b:
+        r = b["ranges"]
+        lines.append(
+            f"basin: {b['fraction']:.1%} of {b['n']} kicked apexes return (median {_fmt(b['steps_median'])} steps); "
+            f"kicks up to +-{r['y_m'] * 1e3:g} mm, +-{r['x_dot_m_s']:.3g} m/s, +-{r['theta_deg']:g} deg, "
+            f"+-{r['theta_dot_deg_s']:g} deg/s; outcomes {b['outcomes']}"
+        )
+    sl = s.get("basin_slice")
+    if sl:
+        lines.append(f"basin slice (pitch x pitch rate): {sl['fraction']:.1%} of {sl['n']} return")
+    for d in ("down", "up"):
+        v = s.get(f"step_{d}_max_m")
+        if v is not None:
+            capped = " (the search's maximum: larger not tried)" if s.get(f"step_{d}_capped") else ""
+            why = s.get(f"step_{d}_failure")
+            lines.append(
+                f"largest step {d}: {v * 100:.1f} cm{capped}"
+                + (f"; just above it: {why}" if why and not capped else "")
+            )
+    if s.get("seconds"):
+        lines.append("time: " + ", ".join(f"{k} {v:.1f} s" for k, v in s["seconds"].items()))
+    return "\n".join(lines)
