@@ -12,6 +12,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # effective only if MuJoCo is not imported yet: CI sets it
 
+import functools
 import gc
 import importlib.util
 import inspect
@@ -29,14 +30,16 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from tslip_mj.controllers.pid import PIDGains
-from tslip_mj.controllers.supervisor import PaperControllerParams
 from tslip_mj.controllers.virtual_point import VirtualPoint
 
 import tslip_mj.envs
-from tslip_mj import initial_guess, run_controller
+from tslip_mj import initial_guess
+from tslip_mj.analysis.damping import default_damping
+from tslip_mj.analysis.procedure import run_paper_procedure
 from tslip_mj.core import callbacks, native
 from tslip_mj.core.params import SimConfig, TSLIPParams
 from tslip_mj.core.sim import Phase, Simulation
+from tslip_mj.core.terrain import Terrain
 from tslip_mj.envs import HIP_ENV_ID, STEP_ENV_ID
 from tslip_mj.envs.base import ground_reaction_force
 from tslip_mj.envs.hip import TSLIPHipEnv
@@ -342,36 +345,55 @@ def test_truncation_comes_from_the_registration_only() -> None:
 
 
 # --- the paper's controller as a policy -------------------------------------------------------------------------
-@pytest.mark.parametrize("r_vp", [0.0, 0.1])
-def test_paper_policy_gives_the_gait_of_run_controller(r_vp: float) -> None:
-    """Same apex sequence, bit for bit, and the same end (settled, or the same failure at the same step)."""
-    speed, c = 4.0, 1000.0
-    ctrl = PaperControllerParams(speed=speed, r_vp=r_vp)
-    apex0, td0 = initial_guess(speed, ctrl.theta_des)
-    gait = run_controller(TSLIPParams(c=c), speed, r_vp, config=FAST, controller=ctrl, start=(apex0, td0, 0.0))
-    expected = [(h["y"], h["x_dot"], h["theta_deg"], h["theta_dot_deg_s"], h["theta_td_deg"]) for h in gait.history]
+@pytest.mark.parametrize(("speed", "r_vp"), [(5.0, 0.4), (8.0, -0.2)])
+def test_paper_policy_gives_the_gait_of_run_controller(speed: float, r_vp: float) -> None:
+    """The policy takes run_controller's decisions from the same start: the same apex sequence (to rounding: the
+    PID reaches the env as a weight of its gains) and the same end, on the orbit."""
+    params = TSLIPParams(c=default_damping(speed))
+    res = run_paper_procedure(params, speed, r_vp)
+    assert res.gait.ok, res.gait.reason
+    expected = [(h["y"], h["x_dot"], h["theta_deg"], h["theta_dot_deg_s"], h["theta_td_deg"]) for h in res.gait.history]
 
-    env = make(STEP_ENV_ID, target_speed=speed, damping_c=c, reset_noise_scale=0.0, max_episode_steps=1000)
-    policy = PaperPolicy(env, params=ctrl, theta_vp0=0.0)
+    env = make(
+        STEP_ENV_ID,
+        target_speed=speed,
+        reset_noise_scale=0.0,
+        max_episode_steps=len(expected) + 5,
+        sim_config=SimConfig(),
+    )
+    policy = PaperPolicy(env, r_vp=r_vp, design=res.params)
     obs, _ = env.reset(seed=0)
-    got, info, terminated = [], {}, False
-    while len(got) < 1000:
-        action = policy(obs)
-        if policy.converged:
-            break
+    action = policy(obs)  # the decision at the start apex
+    got = []
+    while not policy.converged:
         obs, _, terminated, _, info = env.step(action)
-        if terminated:
-            break
+        assert not terminated, info["failure"]
+        action = policy(obs)  # the decision at this apex: what run_controller's history logs with it
         o = env.unwrapped.named_observation(obs)
-        td = math.degrees(policy.controller.theta_td)  # what run_controller logs: the next TD angle
+        td = math.degrees(policy.controller.theta_td)
         got.append((o["y"], o["x_dot"], math.degrees(o["theta"]), math.degrees(o["theta_dot"]), td))
-    assert len(got) == len(expected) > 10
+    assert len(got) == len(expected) > 100
     for k, (a, b) in enumerate(zip(got, expected, strict=True)):
-        assert a[:4] == pytest.approx(b[:4], abs=1e-12), k
-    if gait.ok:
-        assert policy.converged and not terminated
-    else:
-        assert terminated and gait.reason == f"step {len(got) + 1}: {info['failure']}"
+        assert a == pytest.approx(b, abs=1e-8), k
+    assert abs(got[-1][0] - res.orbit.apex.y) < 1e-5 and abs(got[-1][4] - math.degrees(res.orbit.theta_td)) < 1e-3
+
+
+@pytest.mark.parametrize("speed", [4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0])
+def test_paper_policy_survives_the_episode_at_every_speed(speed: float) -> None:
+    """The designed controller as a policy of the per-step env, from the noisy default start, for the whole
+    100-step episode (the registration's time limit), at every speed of the paper's range."""
+    env = make(STEP_ENV_ID, target_speed=speed, sim_config=SimConfig())
+    policy = PaperPolicy(env)
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        for n in range(1, 101):
+            obs, _, terminated, truncated, info = env.step(policy(obs))
+            assert not terminated, (seed, n, info["failure"])
+            if truncated:
+                break
+        assert n == 100 and truncated
+        assert abs(info["x_velocity"] - speed) < 0.05
 
 
 def test_vp_hip_policy_runs_the_study_gait() -> None:
@@ -411,7 +433,8 @@ def test_grf_of_the_env_is_the_constraint_force() -> None:
             finally:
                 callbacks.unregister(id(d))
             _, grf = ground_reaction_force(sim)
-            assert grf == pytest.approx([gx, gy], abs=1e-3 * np.hypot(gx, gy) + 1e-6)
+            weight = sim.params.m * sim.params.g  # the pin's give is a fraction of the leg force (1e-4 of peak)
+            assert grf == pytest.approx([gx, gy], abs=1e-3 * np.hypot(gx, gy) + 1e-4 * weight)
             checked += 1
     assert checked >= 10
 
@@ -476,6 +499,12 @@ BAD_KWARGS = [
         "exclude_current_positions_from_observation = 1 must be True or False",
     ),
     (ENV_IDS, {"reset_noise_scale": 1.0}, "reset_noise_scale = 1.0 is out of range: allowed [0, 0.5]"),
+    (
+        ENV_IDS,
+        {"terrain": 3},
+        "terrain = 3 must be a tslip_mj.core.terrain.Terrain, a callable (np.random.Generator) -> Terrain "
+        "(e.g. functools.partial(Terrain.random_steps, max_step=0.02)), or None",
+    ),
     (
         ENV_IDS,
         {"theta_td_range": (1.4, 1.0)},
@@ -592,3 +621,32 @@ def test_train_ppo_smoke(tmp_path: Path) -> None:
         assert math.isfinite(result[key]["mean_return"])
     png = (tmp_path / "learning_curve.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_terrain_option_gives_ground_steps_fixed_by_the_seed(env_id: str) -> None:
+    """A terrain per episode from the env's rng (the seed fixes it); the reset option overrides the argument."""
+    rough = functools.partial(Terrain.random_steps, n=10, max_step=0.02, start=0.5)
+    env = make(env_id, terrain=rough, target_speed=5.0).unwrapped
+    env.reset(seed=3)
+    first = env.sim.terrain
+    env.reset(seed=3)
+    assert env.sim.terrain == first and not first.flat and len(first.edges) == 10
+    assert all(abs(a - b) <= 0.02 + 1e-12 for a, b in zip((0.0, *first.heights), first.heights, strict=False))
+    env.reset(seed=4)
+    assert env.sim.terrain != first
+    step = Terrain.step(1.0, -0.03)
+    env.reset(seed=0, options={"terrain": step})
+    assert env.sim.terrain == step
+    with pytest.raises(ValueError, match=r"reset options \['speed'\] are not known: allowed \['terrain'\]"):
+        env.reset(options={"speed": 3})
+
+
+def test_a_step_down_in_the_step_env_lands_the_foot_on_the_lower_level() -> None:
+    env = make(STEP_ENV_ID, target_speed=5.0, reset_noise_scale=0.0, sim_config=SimConfig())
+    policy = PaperPolicy(env)
+    obs, _ = env.reset(seed=0, options={"terrain": Terrain.step(0.3, -0.02)})
+    obs, _, terminated, _, _ = env.step(policy(obs))
+    assert not terminated
+    s = env.unwrapped.last_step
+    assert abs(s.series["foot_y"][s.event_rows["touchdown"]] + 0.02) < 1e-7

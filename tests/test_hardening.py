@@ -337,7 +337,7 @@ def test_d13_workers_end_with_the_study(tmp_path) -> None:
 def test_every_sub_command_is_there() -> None:
     """No sub-command may vanish silently (an ImportError used to remove it)."""
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == {"run", "study", "figures", "report", "view", "bench", "tune", "export-model"}
+    assert set(sub.choices) == {"run", "robust", "study", "figures", "report", "view", "bench", "tune", "export-model"}
 
 
 # --- the hybrid machine and the callbacks --------------------------------------------------------------------------

@@ -59,6 +59,27 @@ class Terrain:
         """One step: the ground at 0 before x_edge and at `height` (> 0 up, < 0 down) from there on."""
         return cls((x_edge,), (height,))
 
+    @classmethod
+    def random_steps(
+        cls,
+        rng: np.random.Generator,
+        n: int = 20,
+        spacing: tuple[float, float] = (2.0, 6.0),
+        max_step: float = 0.02,
+        start: float = 3.0,
+    ) -> Terrain:
+        """n level steps at random spacings (uniform in `spacing`, m) from x = `start`, each changing the height by
+        a uniform amount in [-max_step, max_step] (m): a rough ground for learning (reset option of the envs)."""
+        from ..controllers.validation import check_int, check_pair, check_range
+
+        n = check_int("n", n, 0, 10_000)
+        lo, hi = check_pair("spacing", spacing, 1e-3, 1e3, "m")
+        max_step = check_range("max_step", max_step, 0.0, MAX_STEP_HEIGHT, "m")
+        start = check_range("start", start, -1e6, 1e6, "m")
+        edges = start + np.cumsum(np.concatenate([[0.0], rng.uniform(lo, hi, max(n - 1, 0))]))[:n]
+        heights = np.clip(np.cumsum(rng.uniform(-max_step, max_step, n)), -MAX_STEP_HEIGHT, MAX_STEP_HEIGHT)
+        return cls(tuple(float(e) for e in edges), tuple(float(h) for h in heights))
+
     @property
     def flat(self) -> bool:
         return not self.edges

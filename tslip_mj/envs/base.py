@@ -12,13 +12,14 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from ..analysis.control_design import start_state
 from ..analysis.damping import default_damping
-from ..analysis.gait import initial_guess
 from ..analysis.metrics import ground_reaction_force as grf_of_parts
 from ..controllers.state import ApexState
 from ..controllers.validation import check_bool, check_choice, check_int, check_pair, check_range
 from ..core.params import DAMPING_LAWS, SimConfig, TSLIPParams
 from ..core.sim import Phase, Simulation
+from ..core.terrain import Terrain
 
 MAX_RENDER_WIDTH, MAX_RENDER_HEIGHT = 1280, 720  # models/scene.xml <global offwidth offheight>
 GRF_ARROW_M_PER_BODY_WEIGHT = 0.4  # m of arrow per m*g of ground reaction force
@@ -51,16 +52,33 @@ def make_simulation(damping_c: float, damping: str, sim_config: SimConfig | None
     return Simulation(TSLIPParams(c=damping_c, damping=damping), check_sim_config(sim_config))
 
 
-def start_apex(speed: float, theta_des: float, noise: float, rng: np.random.Generator) -> tuple[ApexState, float]:
-    """The study's start (`gait.initial_guess`) plus uniform noise of half-width `noise` on each component.
+def start_apex(
+    speed: float, theta_des: float, noise: float, rng: np.random.Generator, params: TSLIPParams | None = None
+) -> tuple[ApexState, float]:
+    """The controller's documented start (`tslip_mj.analysis.control_design.start_state`: apex at the target speed,
+    trunk at the desired lean and not rotating, the paper's Table I touch-down angle, apex 1 cm above touch-down
+    height) plus uniform noise of half-width `noise` on each component.
 
     Units of the noise: m (apex height), m/s (speed), rad (pitch), rad/s (pitch rate).
     """
-    apex, theta_td = initial_guess(speed, theta_des)
+    apex, theta_td = start_state(params or TSLIPParams(), speed, theta_des)
     if noise > 0.0:
         dy, dv, dth, dom = rng.uniform(-noise, noise, size=4)
         apex = ApexState(apex.y + dy, apex.x_dot + dv, apex.theta + dth, apex.theta_dot + dom)
     return apex, theta_td
+
+
+RESET_OPTIONS = frozenset({"terrain"})
+
+
+def check_terrain(name: str, terrain):
+    """None (level ground), a `Terrain`, or a callable rng -> Terrain (a new ground per episode)."""
+    if terrain is None or isinstance(terrain, Terrain) or callable(terrain):
+        return terrain
+    raise ValueError(
+        f"{name} = {terrain!r} must be a tslip_mj.core.terrain.Terrain, a callable (np.random.Generator) -> Terrain "
+        "(e.g. functools.partial(Terrain.random_steps, max_step=0.02)), or None"
+    )
 
 
 def ground_reaction_force(sim: Simulation) -> tuple[np.ndarray, np.ndarray] | None:
@@ -149,6 +167,7 @@ class TSLIPEnvBase(gym.Env):
         healthy_angle_range: tuple[float, float],
         reset_noise_scale: float,
         exclude_current_positions_from_observation: bool,
+        terrain=None,
     ) -> float:
         """Validate and keep the keyword arguments both environments share; return the damping coefficient."""
         self.target_speed = check_range("target_speed", target_speed, 0.0, 20.0, "m/s", low_open=True)
@@ -163,7 +182,25 @@ class TSLIPEnvBase(gym.Env):
         self._exclude_x = check_bool(
             "exclude_current_positions_from_observation", exclude_current_positions_from_observation
         )
+        self._terrain = check_terrain("terrain", terrain)
         return c
+
+    def _episode_terrain(self, options: dict | None) -> Terrain:
+        """The ground of the episode being reset: `options["terrain"]` if given, else the env's `terrain`; a
+        callable is called with the env's `np_random` (after seeding), so a seed fixes the terrain too."""
+        options = options or {}
+        if not isinstance(options, dict):
+            raise ValueError(f"options = {options!r} must be a dict or None")
+        unknown = set(options) - RESET_OPTIONS
+        if unknown:
+            raise ValueError(f"reset options {sorted(unknown)} are not known: allowed {sorted(RESET_OPTIONS)}")
+        spec = check_terrain("options['terrain']", options["terrain"]) if "terrain" in options else self._terrain
+        if spec is None:
+            return Terrain()
+        terrain = spec(self.np_random) if callable(spec) else spec
+        if not isinstance(terrain, Terrain):
+            raise ValueError(f"the terrain callable returned {terrain!r}, not a tslip_mj.core.terrain.Terrain")
+        return terrain
 
     _ended = False  # the episode terminated: step() refuses until reset()
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,6 +15,7 @@ from ..core import callbacks
 from ..core.hybrid import STEP_EPS
 from ..core.params import SimConfig
 from ..core.sim import Phase
+from ..core.terrain import Terrain
 from .base import TSLIPEnvBase, make_simulation, start_apex
 
 CONTROL_PERIOD = 2e-3  # s: the default control period (500 Hz)
@@ -101,11 +103,14 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
       ``terminate_when_unhealthy=False`` it is paid in unhealthy states too (Hopper-v5 pays it only while healthy)
 
     ## Starting State
-    The study's start apex for the target speed (`tslip_mj.analysis.gait.initial_guess`: height 1.06 m, speed
-    target_speed, pitch theta_des, pitch rate 0) plus uniform noise of half-width ``reset_noise_scale`` on height
-    (m), speed (m/s), pitch (rad) and pitch rate (rad/s). The Raibert law takes its first decision at this apex, as
-    `tslip_mj.run_controller` does; with ``touchdown_action=True`` the first touch-down angle is the start guess's
-    and action[1] is first read at the next apex.
+    The paper's controller's documented start (`tslip_mj.analysis.control_design.start_state`: speed
+    target_speed, pitch theta_des, pitch rate 0, the paper's Table I touch-down angle, apex 1 cm above the
+    touch-down height) plus uniform noise of half-width ``reset_noise_scale`` on height (m), speed (m/s), pitch
+    (rad) and pitch rate (rad/s). The Raibert law takes its first decision at this apex, as
+    `tslip_mj.run_controller` does; with ``touchdown_action=True`` the first touch-down angle is the start's and
+    action[1] is first read at the next apex. The ground is level unless ``terrain`` (or the reset option
+    ``options={"terrain": ...}``) gives level steps (`tslip_mj.core.terrain.Terrain`, or a callable of the env's
+    ``np_random`` returning one, e.g. ``Terrain.random_steps``: a new ground per episode, fixed by the seed).
 
     ## Episode End
     ### Termination
@@ -148,8 +153,9 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
     | `terminate_when_unhealthy` | bool | `True` | | terminate when not `is_healthy` (see Episode End) |
     | `healthy_hip_height` | float | `0.5` | m | lowest healthy hip height above the ground; [0, 1] |
     | `healthy_angle_range` | (float, float) | `(-1.0, 1.0)` | rad | healthy trunk pitch; within [-pi, pi] |
-    | `reset_noise_scale` | float | `0.01` | m, m/s, rad, rad/s | half-width of the start noise; [0, 0.5] |
+    | `reset_noise_scale` | float | `0.005` | m, m/s, rad, rad/s | half-width of the start noise; [0, 0.5] |
     | `exclude_current_positions_from_observation` | bool | `True` | | leave the CoM x out of the observation |
+    | `terrain` | Terrain, callable or None | `None` | m | ground steps (see Starting State); None: level |
     | `sim_config` | SimConfig or None | `None` | | numerics (timestep, native law, tau_max); None: `SimConfig()` |
     | `render_mode` | str or None | `None` | | `"rgb_array"` or None |
     | `width` | int | `480` | px | frame width; [16, 1280] |
@@ -167,6 +173,8 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
     * v0: first version: the hip torque (optionally also the touch-down angle) per 2 ms control step on the
       study's MJCF model, leg damper, foot pin and located events; the paper's extended Raibert law for the
       touch-down angle; reward terms in ``info``; time limit of 2500 control steps in the registration.
+      In tslip-mj 0.2: the start is the designed controller's documented start and the reset noise 0.005 (was
+      the study's initial guess, height 1.06 m, and 0.01); the ``terrain`` argument and reset option.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 500}
@@ -189,8 +197,9 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         terminate_when_unhealthy: bool = True,
         healthy_hip_height: float = 0.5,
         healthy_angle_range: tuple[float, float] = (-1.0, 1.0),
-        reset_noise_scale: float = 0.01,
+        reset_noise_scale: float = 0.005,
         exclude_current_positions_from_observation: bool = True,
+        terrain: Terrain | Callable[[np.random.Generator], Terrain] | None = None,
         sim_config: SimConfig | None = None,
         render_mode: str | None = None,
         width: int = 480,
@@ -217,6 +226,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
             healthy_angle_range=healthy_angle_range,
             reset_noise_scale=reset_noise_scale,
             exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            terrain=terrain,
             sim_config=sim_config,
             render_mode=render_mode,
             width=width,
@@ -235,6 +245,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
             healthy_angle_range,
             reset_noise_scale,
             exclude_current_positions_from_observation,
+            terrain,
         )
         self.max_hip_torque = check_range("max_hip_torque", max_hip_torque, 0.0, 5000.0, "N m", low_open=True)
         self._touchdown_action = check_bool("touchdown_action", touchdown_action)
@@ -319,7 +330,10 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
     # --- Gymnasium API ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        apex, theta_td = start_apex(self.target_speed, self.theta_des, self._reset_noise_scale, self.np_random)
+        terrain = self._episode_terrain(options)
+        apex, theta_td = start_apex(
+            self.target_speed, self.theta_des, self._reset_noise_scale, self.np_random, self.sim.params
+        )
         self._raibert = RaibertState(theta_td)
         if not self._touchdown_action:
             theta_td = self._raibert.update(apex, self.target_speed, self._raibert_gains)
@@ -327,6 +341,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         self._td_command = theta_td
         self._law.tau_external = 0.0
         self.sim.reset(apex, theta_td)
+        self.sim.set_terrain(terrain)
         info = {"x_position": apex.x, "x_velocity": apex.x_dot, "theta_td": theta_td, "time": 0.0}
         self._ended = False
         return self._get_obs(), info

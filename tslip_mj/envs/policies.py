@@ -4,52 +4,70 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.controller_run import vp_angle_from_step
+from ..analysis.control_design import PID_LADDER
 from ..controllers.pid import PIDGains, pid_torque
 from ..controllers.state import ApexState
-from ..controllers.supervisor import ControlPhase, PaperController, PaperControllerParams
+from ..controllers.supervisor import ControlPhase
+from ..controllers.two_phase import TwoPhaseController, TwoPhaseParams
 from ..controllers.virtual_point import VirtualPoint, virtual_point_torque
+from ..core.params import SimConfig, TSLIPParams
 from ..core.sim import Phase
 from .hip import TSLIPHipEnv
 from .step import TSLIPStepEnv
 
+STIFFEST_PID = PID_LADDER[0]  # the stiffest PID stage a designed controller may use (PaperPolicy's env needs it)
+
+
+_DESIGNS: dict[tuple, TwoPhaseParams] = {}
+
+
+def designed_controller(params: TSLIPParams, speed: float, r_vp: float, theta_des: float, config: SimConfig):
+    """The paper's controller designed for a condition (`run_paper_procedure`, whose run from the documented start
+    reached the gait): its TwoPhaseParams. Cached per condition in this process. ValueError if none reaches it."""
+    key = (params, speed, r_vp, theta_des, config)
+    if key not in _DESIGNS:
+        from ..analysis.procedure import run_paper_procedure
+
+        res = run_paper_procedure(params, speed, r_vp, theta_des, config)
+        if not res.gait.ok or res.params is None:
+            raise ValueError(
+                f"the paper's controller does not reach the gait at {speed:g} m/s, r_vp {r_vp:+g} m: {res.gait.reason}"
+            )
+        _DESIGNS[key] = res.params
+    return _DESIGNS[key]
+
 
 class PaperPolicy:
-    """The paper's two-phase controller (`controllers.supervisor.PaperController`) as a `TSLIPStepEnv` policy.
+    """The paper's two-phase controller, designed for the env's condition, as a `TSLIPStepEnv` policy.
 
-    It takes the decisions `tslip_mj.run_controller` takes, from the same inputs: at the first apex of an
-    episode it creates the controller with the observed touch-down angle and `theta_vp0`; at every later apex
-    it passes the apex state, the step's mean pitch and, on the step that ends the VP + PID phase, the VP angle
-    estimated from that step's GRF lines (`env.last_step`, so the env must record series). The action is the
-    controller's touch-down angle and VP, with PID weight 1 (the paper's gains) in the VP + PID phase.
+    The design is `tslip_mj.run_controller`'s (`designed_controller`: phase-1 stages along a PID ladder, Eq. 7 or
+    Eq. 7 + a pitch-rate term, its switch and stop rules); from the env's start (the documented start, plus the
+    reset noise) the policy takes the decisions the controller takes: at every apex the touch-down angle, the VP
+    and the PID of the current stage (as a PID weight of the env's `pid_gains`, which must therefore be at least
+    the design's stiffest stage, `STIFFEST_PID` (the env's default), with the same kd/kp; ValueError otherwise).
     Stateful: call `reset()` at every `env.reset()`.
     """
 
-    def __init__(
-        self,
-        env,
-        params: PaperControllerParams | None = None,
-        r_vp: float = 0.0,
-        theta_vp0: float | None = 0.0,
-    ) -> None:
+    def __init__(self, env, r_vp: float = 0.0, design: TwoPhaseParams | None = None) -> None:
         u = env.unwrapped
         if not isinstance(u, TSLIPStepEnv):
             raise ValueError(f"PaperPolicy needs a TSLIPStepEnv, got {type(u).__name__}")
-        if not u.record_series:
-            raise ValueError("PaperPolicy needs record_series=True (it estimates the VP from the recorded step)")
-        if params is None:
-            params = PaperControllerParams(speed=u.target_speed, r_vp=r_vp, theta_des=u.theta_des)
-        if u.pid_gains != params.pid:
-            raise ValueError(f"the env's pid_gains {u.pid_gains} differ from the controller's {params.pid}")
+        if design is None:
+            design = designed_controller(u.sim.params, u.target_speed, r_vp, u.theta_des, u.sim.config)
+        g = u.pid_gains
+        for stage in design.stages:
+            p = stage.pid
+            if p.kp > g.kp or p.kd > g.kd or p.ki > g.ki or abs(p.kd * g.kp - p.kp * g.kd) > 1e-9 * g.kp * g.kd:
+                raise ValueError(
+                    f"the env's pid_gains {g} cannot give the controller's stage PID {p} as a weight in [0, 1]: "
+                    f"make the env with pid_gains={STIFFEST_PID}"
+                )
         self.env = u
-        self.params = params
-        self.theta_vp0 = theta_vp0
-        self.controller: PaperController | None = None
-        self._estimate_next = False
+        self.design = design
+        self.controller: TwoPhaseController | None = None
 
     def reset(self) -> None:
         self.controller = None
-        self._estimate_next = False
 
     @property
     def phase(self) -> ControlPhase | None:
@@ -63,18 +81,15 @@ class PaperPolicy:
         o = self.env.named_observation(obs)
         apex = ApexState(o["y"], o["x_dot"], o["theta"], o["theta_dot"], o.get("x", 0.0))
         if self.controller is None:
-            self.controller = PaperController(self.params, o["theta_td"], self.theta_vp0)
+            self.controller = TwoPhaseController(self.design, o["theta_td"])
             self.controller.on_apex(apex, None)
         else:
-            step = self.env.last_step
-            estimate = None
-            if self._estimate_next and step is not None:
-                estimate = vp_angle_from_step(step, self.env.sim.params, self.params.r_vp)
-            self.controller.on_apex(apex, o["mean_theta"], estimate)
+            self.controller.on_apex(apex, o["mean_theta"])
         pc = self.controller
-        self._estimate_next = pc.about_to_switch
         vp = pc.vp
-        return self.env.encode_action(pc.theta_td, vp.r_vp, vp.theta_vp, 1.0 if pc.pid is not None else 0.0)
+        pid = pc.pid
+        weight = 0.0 if pid is None else pid.kp / self.env.pid_gains.kp
+        return self.env.encode_action(pc.theta_td, vp.r_vp, vp.theta_vp, weight)
 
 
 class VirtualPointHipPolicy:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from gymnasium import spaces, utils
 
+from ..analysis.control_design import PID_LADDER
 from ..analysis.metrics import step_metrics
 from ..controllers.pid import PIDGains, PIDState
 from ..controllers.state import ApexState
@@ -14,6 +16,7 @@ from ..controllers.validation import check_bool, check_pair, check_range
 from ..controllers.virtual_point import R_VP_LIMIT, VirtualPoint
 from ..core.params import SimConfig
 from ..core.sim import StepResult
+from ..core.terrain import Terrain
 from .base import TSLIPEnvBase, make_simulation, start_apex
 
 SPEED_SCALE = 0.5  # m/s, width of the apex-speed tracking kernel
@@ -88,10 +91,14 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
     - ``reward_survive`` = healthy_reward
 
     ## Starting State
-    The study's start apex (`tslip_mj.analysis.gait.initial_guess`: height 1.06 m, speed target_speed, pitch
-    theta_des, pitch rate 0, its touch-down angle) plus uniform noise of half-width ``reset_noise_scale`` on
-    height (m), speed (m/s), pitch (rad) and pitch rate (rad/s); with zero noise this is the start of
-    `tslip_mj.run_controller` (`tslip_mj.analysis.controller_run`).
+    The paper's controller's documented start (`tslip_mj.analysis.control_design.start_state`: speed
+    target_speed, pitch theta_des, pitch rate 0, the paper's Table I touch-down angle, apex 1 cm above the
+    touch-down height) plus uniform noise of half-width ``reset_noise_scale`` on height (m), speed (m/s), pitch
+    (rad) and pitch rate (rad/s); with zero noise this is the start of `tslip_mj.run_controller`. The ground is
+    level unless ``terrain`` (or the reset option ``options={"terrain": ...}``) gives level steps
+    (`tslip_mj.core.terrain.Terrain`, or a callable of the env's ``np_random`` returning one, e.g.
+    ``Terrain.random_steps``: a new ground per episode, fixed by the seed); the observed apex height is the
+    CoM's height in the world.
 
     ## Episode End
     ### Termination
@@ -124,15 +131,16 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
     | `theta_td_range` | (float, float) | `(radians(55), radians(80))` | rad | range of action[0]; in [pi/6, pi/2] |
     | `r_vp_range` | (float, float) | `(-0.4, 0.4)` | m | range of action[1]; in [-2, 2] |
     | `theta_vp_range` | (float, float) | `(radians(-30), radians(30))` | rad | range of action[2]; in [-pi/2, pi/2] |
-    | `pid_gains` | PIDGains or None | `None` | | PID gains at weight 1; None: the paper's |
+    | `pid_gains` | PIDGains or None | `None` | | PID gains at weight 1; None: 2400/240 N m/rad, N m s/rad, the stiffest stage of the designed controller (`PaperPolicy`) |
     | `speed_reward_weight` | float | `1.0` | 1 | weight of reward_speed; [0, 1e6] |
     | `lean_reward_weight` | float | `1.0` | 1 | weight of reward_lean; [0, 1e6] |
     | `energy_cost_weight` | float | `1.0` | 1 | weight of reward_energy; [0, 1e6]; > 0 needs `record_series` |
     | `healthy_reward` | float | `1.0` | 1 | reward_survive per step; [-1e6, 1e6] |
     | `healthy_hip_height` | float | `0.5` | m | lowest healthy hip height at the apex; [0, 1] |
     | `healthy_angle_range` | (float, float) | `(-1.0, 1.0)` | rad | healthy apex pitch; within [-pi, pi] |
-    | `reset_noise_scale` | float | `0.01` | m, m/s, rad, rad/s | half-width of the start noise; [0, 0.5] |
+    | `reset_noise_scale` | float | `0.005` | m, m/s, rad, rad/s | half-width of the start noise; [0, 0.5] |
     | `exclude_current_positions_from_observation` | bool | `True` | | leave the apex x out of the observation |
+    | `terrain` | Terrain, callable or None | `None` | m | ground steps (see Starting State); None: level |
     | `record_series` | bool or None | `None` | | record each step's time series (**); None: `energy_cost_weight > 0` |
     | `sim_config` | SimConfig or None | `None` | | numerics (timestep, max_step_time, ...); None: `SimConfig()` |
     | `render_mode` | str or None | `None` | | `"rgb_array"` or None |
@@ -152,6 +160,8 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
     * v0: first version: one action (touch-down angle, VP radius and angle, PID weight) per apex-to-apex step of
       the study's `Simulation.run_step` on its MJCF model, leg damper and located events; apex observations;
       reward terms in ``info``; time limit of 100 steps in the registration.
+      In tslip-mj 0.2: the start is the designed controller's documented start and the reset noise 0.005 (was
+      the study's initial guess, height 1.06 m, and 0.01); the ``terrain`` argument and reset option.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -172,8 +182,9 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
         healthy_reward: float = 1.0,
         healthy_hip_height: float = 0.5,
         healthy_angle_range: tuple[float, float] = (-1.0, 1.0),
-        reset_noise_scale: float = 0.01,
+        reset_noise_scale: float = 0.005,
         exclude_current_positions_from_observation: bool = True,
+        terrain: Terrain | Callable[[np.random.Generator], Terrain] | None = None,
         record_series: bool | None = None,
         sim_config: SimConfig | None = None,
         render_mode: str | None = None,
@@ -199,6 +210,7 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
             healthy_angle_range=healthy_angle_range,
             reset_noise_scale=reset_noise_scale,
             exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            terrain=terrain,
             record_series=record_series,
             sim_config=sim_config,
             render_mode=render_mode,
@@ -218,6 +230,7 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
             healthy_angle_range,
             reset_noise_scale,
             exclude_current_positions_from_observation,
+            terrain,
         )
         self.ranges = (
             check_pair("theta_td_range", theta_td_range, math.radians(30.0), math.radians(90.0), "rad"),
@@ -227,7 +240,7 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
         )
         if pid_gains is not None and not isinstance(pid_gains, PIDGains):
             raise ValueError(f"pid_gains = {pid_gains!r} must be a tslip_mj.PIDGains or None")
-        self.pid_gains = pid_gains if pid_gains is not None else PIDGains()
+        self.pid_gains = pid_gains if pid_gains is not None else PID_LADDER[0]
         self._w_energy = check_range("energy_cost_weight", energy_cost_weight, 0.0, 1e6)
 
         if record_series is None:
@@ -300,8 +313,12 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
     # --- Gymnasium API ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        apex, theta_td = start_apex(self.target_speed, self.theta_des, self._reset_noise_scale, self.np_random)
+        terrain = self._episode_terrain(options)
+        apex, theta_td = start_apex(
+            self.target_speed, self.theta_des, self._reset_noise_scale, self.np_random, self.sim.params
+        )
         self.sim.reset(apex, theta_td)
+        self.sim.set_terrain(terrain)
         self._pid_state.reset()
         self.last_step = None
         a = self.sim.apex_state()
