@@ -131,7 +131,7 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
     | `theta_td_range` | (float, float) | `(radians(55), radians(80))` | rad | range of action[0]; in [pi/6, pi/2] |
     | `r_vp_range` | (float, float) | `(-0.4, 0.4)` | m | range of action[1]; in [-2, 2] |
     | `theta_vp_range` | (float, float) | `(radians(-30), radians(30))` | rad | range of action[2]; in [-pi/2, pi/2] |
-    | `pid_gains` | PIDGains or None | `None` | | PID gains at weight 1; None: 2400/240 N m/rad, N m s/rad, the stiffest stage of the designed controller (`PaperPolicy`) |
+    | `pid_gains` | PIDGains or None | `None` | | PID gains at weight 1; None: 2400/240 (the design's stiffest stage) |
     | `speed_reward_weight` | float | `1.0` | 1 | weight of reward_speed; [0, 1e6] |
     | `lean_reward_weight` | float | `1.0` | 1 | weight of reward_lean; [0, 1e6] |
     | `energy_cost_weight` | float | `1.0` | 1 | weight of reward_energy; [0, 1e6]; > 0 needs `record_series` |

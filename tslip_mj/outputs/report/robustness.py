@@ -5,6 +5,7 @@ robustness.csv. Every statement is counted from the rows."""
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter
 from statistics import median
 
@@ -61,6 +62,14 @@ def _group_means(rows: list[dict], key: str) -> dict[str, float | None]:
         rv = float(r["r_vp"])
         groups["at" if abs(rv) < 1e-9 else ("above" if rv > 0 else "below")].append(x)
     return {k: (sum(v) / len(v) if v else None) for k, v in groups.items()}
+
+
+def _kind(reason: str | None) -> str:
+    """The kind of a failure, without its numbers ('trunk pitched to 84.6 deg (limit 80 deg)' -> 'trunk pitched
+    past the limit')."""
+    text = re.split(r"-?\d|[(:]", reason or "-")[0].strip()
+    return {"trunk pitched to": "trunk pitched past the limit", "the foot met the face of a step": "tripped on the "
+            "step's riser"}.get(text, text)  # fmt: skip
 
 
 def robustness_section(rows: list[dict] | None) -> Block:
@@ -135,7 +144,7 @@ def robustness_section(rows: list[dict] | None) -> Block:
         "",
     ]
     for d in ("down", "up"):
-        why = Counter((r.get(f"step_{d}_failure") or "-").split(":")[0] for r in ok if not r.get(f"step_{d}_capped"))
+        why = Counter(_kind(r.get(f"step_{d}_failure")) for r in ok if not r.get(f"step_{d}_capped"))
         capped = sum(bool(r.get(f"step_{d}_capped")) for r in ok)
         out.append(
             f"- step {d}: "
