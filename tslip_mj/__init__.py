@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 # public name -> module that defines it
 _API = {
@@ -33,6 +33,12 @@ _API = {
     "ReturnMap": "tslip_mj.analysis.orbit",
     "solve_orbit": "tslip_mj.analysis.orbit",
     "run_controller": "tslip_mj.analysis.controller_run",
+    "run_paper_procedure": "tslip_mj.analysis.procedure",
+    "TwoPhaseParams": "tslip_mj.controllers.two_phase",
+    "TwoPhaseController": "tslip_mj.controllers.two_phase",
+    "Terrain": "tslip_mj.core.terrain",
+    "robustness": "tslip_mj.analysis.robust",
+    "BasinRanges": "tslip_mj.analysis.robust",
     "step_metrics": "tslip_mj.analysis.metrics",
     "reference_step": "tslip_mj.analysis.reference",
     "default_damping": "tslip_mj.analysis.damping",
@@ -45,6 +51,7 @@ _API = {
 
 __all__ = [
     "ApexState",
+    "BasinRanges",
     "Gait",
     "PIDGains",
     "PaperControllerParams",
@@ -58,6 +65,9 @@ __all__ = [
     "StudySpec",
     "TSLIPModel",
     "TSLIPParams",
+    "Terrain",
+    "TwoPhaseController",
+    "TwoPhaseParams",
     "VirtualPoint",
     "__version__",
     "default_damping",
@@ -65,7 +75,9 @@ __all__ = [
     "initial_guess",
     "read_table",
     "reference_step",
+    "robustness",
     "run_controller",
+    "run_paper_procedure",
     "run_study",
     "solve_orbit",
     "step_metrics",
@@ -78,17 +90,21 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .analysis.gait import Gait, initial_guess
     from .analysis.metrics import step_metrics
     from .analysis.orbit import ReturnMap, solve_orbit
+    from .analysis.procedure import run_paper_procedure
     from .analysis.records import gait_record
     from .analysis.reference import reference_step
+    from .analysis.robust import BasinRanges, robustness
     from .controllers.pid import PIDGains
     from .controllers.raibert import RaibertGains
     from .controllers.state import ApexState
     from .controllers.supervisor import PaperControllerParams
+    from .controllers.two_phase import TwoPhaseController, TwoPhaseParams
     from .controllers.virtual_point import VirtualPoint
     from .core.model import TSLIPModel
     from .core.params import SimConfig, TSLIPParams
     from .core.sim import Phase, Simulation, StepResult
     from .core.status import Status
+    from .core.terrain import Terrain
     from .study.runner import run_study
     from .study.spec import StudySpec
     from .study.storage import read_table

@@ -64,7 +64,9 @@ def gait_record(gait: Gait) -> dict:
             "k_xdot0": gait.controller.steady_raibert.k_xdot0,
             "k_xdot": gait.controller.steady_raibert.k_xdot,
             "k_y": gait.controller.steady_raibert.k_y,
+            "k_w": float(getattr(gait.controller, "k_w", 0.0)),  # "+dw" variants (TwoPhaseParams)
         },
+        "controller_variant": gait.controller_variant or None,
         "map_evaluations": gait.map_evaluations,
         "controller_steps": gait.controller_steps,
         "residual": _num(gait.residual),
