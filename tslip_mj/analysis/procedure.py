@@ -485,34 +485,14 @@ def decay_check(
         if dist[-1] < floor * 0.1:
             break
     d = np.array(dist)
-    k = np.arange(d.size)
-    below = np.nonzero(d < d[0] / 3.0)[0]
-    k0 = int(below[0]) if below.size else d.size
-    under = np.nonzero(d <= floor)[0]
-    k1 = int(under[0]) if under.size else d.size
-    sel = (k >= k0) & (k < k1)
-    A = cd.phase2_closed_loop(orbit.jacobian, r, gains)
-    lam = np.linalg.eigvals(A)
+    lam = np.linalg.eigvals(cd.phase2_closed_loop(orbit.jacobian, r, gains))
     rho = float(np.max(np.abs(lam)))
-    if sel.sum() < 5:
-        return {
-            "status": status if status != "ok" else "too few points to fit",
-            "rho": rho,
-            "rate": math.nan,
-            "rel_error": math.nan,
-            "distance": d,
-        }
-    slope = np.polyfit(k[sel], np.log(d[sel]), 1)[0]
-    rate = float(math.exp(slope))
-    return {
-        "status": status,
-        "rho": rho,
-        "rate": rate,
-        "rel_error": abs(rate - rho) / rho,
-        "distance": d,
-        "fit_steps": (int(k[sel][0]), int(k[sel][-1])),
-        "multipliers": lam,
-    }
+    rate, fit = _fit_decay(d, floor)
+    if fit is None:
+        status = status if status != "ok" else "too few points to fit"
+        return {"status": status, "rho": rho, "rate": math.nan, "rel_error": math.nan, "distance": d}
+    return {"status": status, "rho": rho, "rate": rate, "rel_error": abs(rate - rho) / rho, "distance": d,
+            "fit_steps": fit, "multipliers": lam}  # fmt: skip
 
 
 def _fit_decay(d: np.ndarray, floor: float) -> tuple[float, tuple[int, int] | None]:

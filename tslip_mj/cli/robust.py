@@ -11,27 +11,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 from .. import fileio
 from ..analysis import robust
-from ..analysis.damping import default_damping
-from ..core.params import DAMPING_LAWS, TSLIPParams
 from ..study.tasks import robust_record
-from .common import InputError, bounded_int, finite_float, out_folder
+from .common import bounded_int, out_folder
 from .rerun_args import add_rerun_arguments, logger_from_args
+from .run import add_condition_arguments, condition_params
 
 MAX_TRIALS = 100_000
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("robust", help="basin and ground-step limits of one gait under its designed controller")
-    p.add_argument("--speed", type=finite_float("--speed"), required=True, help="target apex speed, m/s")
-    p.add_argument("--r-vp", type=finite_float("--r-vp"), required=True, help="VP radius, m (< 0: below CoM)")
-    p.add_argument("--c", type=finite_float("--c"), default=None, help="damping coefficient (default per speed)")
-    p.add_argument("--damping", choices=DAMPING_LAWS, default="bilinear")
-    p.add_argument("--lean-deg", type=finite_float("--lean-deg"), default=10.0, help="desired forward lean, deg")
+    add_condition_arguments(p)
     p.add_argument(
         "--trials", type=bounded_int("--trials", 1, MAX_TRIALS), default=64, help="kicked apexes (default 64)"
     )
@@ -49,18 +43,8 @@ def add_parser(sub) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if not 0.0 < args.speed <= 20.0:
-        raise InputError(f"--speed = {args.speed} m/s is out of range: allowed (0, 20] m/s")
-    if abs(args.r_vp) > 2.0:
-        raise InputError(f"--r-vp = {args.r_vp} m is out of range: allowed [-2, 2] m")
-    if not -60.0 <= args.lean_deg <= 60.0:
-        raise InputError(f"--lean-deg = {args.lean_deg} deg is out of range: allowed [-60, 60] deg")
-    if args.c is not None and args.c < 0.0:
-        unit = "N*s/m^2" if args.damping == "bilinear" else "N*s/m"
-        raise InputError(f"--c = {args.c} {unit} is out of range: allowed [0, 1e+07] {unit}")
+    params, theta_des = condition_params(args)
     out = out_folder("--out", args.out)  # checked before the work: a bad path must not lose the result
-    c = args.c if args.c is not None else default_damping(args.speed, args.damping)
-    params = TSLIPParams(c=c, damping=args.damping)
     slice_trials = args.trials if args.slice_trials is None else args.slice_trials
     logger = logger_from_args(args, prefixes=robust_prefixes()) if _rerun_wanted(args) else None
     try:
@@ -68,13 +52,13 @@ def main(args: argparse.Namespace) -> int:
             params,
             args.speed,
             args.r_vp,
-            -math.radians(args.lean_deg),
+            theta_des,
             trials=args.trials,
             seed=args.seed,
             slice_trials=slice_trials,
             on_stage=lambda text: print(f"tslip robust: {text}", file=sys.stderr),
         )
-        summary.update({"c": c, "damping": args.damping, "lean_deg": args.lean_deg})
+        summary.update({"c": params.c, "damping": args.damping, "lean_deg": args.lean_deg})
         if logger is not None and loop is not None:
             _log(logger, loop, details)
     finally:

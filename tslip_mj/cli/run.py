@@ -19,12 +19,32 @@ from .common import InputError, finite_float, out_folder
 from .rerun_args import add_rerun_arguments, logger_from_args
 
 
-def add_gait_arguments(p: argparse.ArgumentParser) -> None:
+def add_condition_arguments(p: argparse.ArgumentParser) -> None:
+    """The options that name one condition (`tslip run`, `tslip robust`)."""
     p.add_argument("--speed", type=finite_float("--speed"), required=True, help="target apex speed, m/s")
     p.add_argument("--r-vp", type=finite_float("--r-vp"), required=True, help="VP radius, m (< 0: below CoM)")
     p.add_argument("--c", type=finite_float("--c"), default=None, help="damping coefficient (default per speed)")
     p.add_argument("--damping", choices=DAMPING_LAWS, default="bilinear")
     p.add_argument("--lean-deg", type=finite_float("--lean-deg"), default=10.0, help="desired forward lean, deg")
+
+
+def condition_params(args: argparse.Namespace) -> tuple[TSLIPParams, float]:
+    """The checked condition of `add_condition_arguments`: (params with c, desired pitch theta_des in rad)."""
+    if not 0.0 < args.speed <= 20.0:
+        raise InputError(f"--speed = {args.speed} m/s is out of range: allowed (0, 20] m/s")
+    if abs(args.r_vp) > 2.0:
+        raise InputError(f"--r-vp = {args.r_vp} m is out of range: allowed [-2, 2] m")
+    if not -60.0 <= args.lean_deg <= 60.0:
+        raise InputError(f"--lean-deg = {args.lean_deg} deg is out of range: allowed [-60, 60] deg")
+    if args.c is not None and args.c < 0.0:
+        unit = "N*s/m^2" if args.damping == "bilinear" else "N*s/m"
+        raise InputError(f"--c = {args.c} {unit} is out of range: allowed [0, 1e+07] {unit}")
+    c = args.c if args.c is not None else default_damping(args.speed, args.damping)
+    return TSLIPParams(c=c, damping=args.damping), -math.radians(args.lean_deg)
+
+
+def add_gait_arguments(p: argparse.ArgumentParser) -> None:
+    add_condition_arguments(p)
     p.add_argument("--method", choices=("orbit", "controller"), default="orbit")
 
 
@@ -38,19 +58,8 @@ def add_parser(sub) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if not 0.0 < args.speed <= 20.0:
-        raise InputError(f"--speed = {args.speed} m/s is out of range: allowed (0, 20] m/s")
-    if abs(args.r_vp) > 2.0:
-        raise InputError(f"--r-vp = {args.r_vp} m is out of range: allowed [-2, 2] m")
-    if not -60.0 <= args.lean_deg <= 60.0:
-        raise InputError(f"--lean-deg = {args.lean_deg} deg is out of range: allowed [-60, 60] deg")
+    params, theta_des = condition_params(args)
     out = out_folder("--out", args.out)  # checked before solving: a bad path must not lose the result
-    if args.c is not None and args.c < 0.0:
-        unit = "N*s/m^2" if args.damping == "bilinear" else "N*s/m"
-        raise InputError(f"--c = {args.c} {unit} is out of range: allowed [0, 1e+07] {unit}")
-    c = args.c if args.c is not None else default_damping(args.speed, args.damping)
-    params = TSLIPParams(c=c, damping=args.damping)
-    theta_des = -math.radians(args.lean_deg)
     logger = None
     if args.rerun or args.rrd or args.rerun_serve:
         # with --method controller, the controller's transient is logged step by step beside the steady gait

@@ -167,6 +167,15 @@ def make_executor(workers: int | None = None, scheduler: str | None = None):
     return pool, None
 
 
+def _shutdown(executor: cf.Executor, client) -> None:
+    """Stop a pool this study made: wait for running tasks, drop the queued ones (Dask: close its client)."""
+    if client is not None:  # dask's executor has no cancel_futures
+        executor.shutdown(wait=True)
+        client.close()
+    else:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
 def missing_record(spec: StudySpec, v: float, r: float) -> dict:
     """The record of a condition that has no result (its task failed): status 'error', never a silent gap."""
     return {
@@ -281,11 +290,7 @@ def _run_robust(spec, out, workers, scheduler, executor, progress, options: Robu
     finally:
         bar.close()
         if own and todo:
-            if client is not None:
-                executor.shutdown(wait=True)
-                client.close()
-            else:
-                executor.shutdown(wait=True, cancel_futures=True)
+            _shutdown(executor, client)
     for e in errors:
         print(f"tslip study: {e}", file=sys.stderr)
     recs = []
@@ -355,11 +360,7 @@ def _run_locked(spec, out, workers, scheduler, executor, progress, extras, reuse
     finally:
         bar.close()
         if own:
-            if client is not None:  # dask's executor has no cancel_futures
-                executor.shutdown(wait=True)
-                client.close()
-            else:
-                executor.shutdown(wait=True, cancel_futures=True)
+            _shutdown(executor, client)
     for e in errors:
         print(f"tslip study: {e}", file=sys.stderr)
     return storage.write_table(out / storage.TABLE_FILE, table_records(out, spec, conditions, hashes))

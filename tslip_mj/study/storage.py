@@ -280,16 +280,20 @@ def table_row(rec: dict) -> dict:
 
 def write_table(path: Path, records: Iterable[dict]) -> Path:
     """results.csv from condition records, in the given order; floats exact (repr), '' marks no value."""
+    return _write_csv(Path(path), TABLE_COLUMNS, (table_row(rec) for rec in records))
+
+
+def _write_csv(path: Path, columns: tuple[str, ...], rows: Iterable[dict]) -> Path:
+    """A table (floats exact, by repr), written atomically."""
 
     def write(tmp: Path) -> None:
         with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=TABLE_COLUMNS)
+            w = csv.DictWriter(f, fieldnames=columns)
             w.writeheader()
-            for rec in records:
-                row = table_row(rec)
+            for row in rows:
                 w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
 
-    return fileio.write_atomic(Path(path), write)
+    return fileio.write_atomic(path, write)
 
 
 def read_table(path: Path) -> list[dict]:
@@ -297,17 +301,21 @@ def read_table(path: Path) -> list[dict]:
 
     ValueError naming the file when it is not a complete table of this package (wrong header, a cut-off row).
     """
-    path = Path(path)
-    out = []
     rebuild = "rerun `tslip study` on its folder to rebuild it (finished conditions are reused, nothing is solved)"
+    return _read_csv(Path(path), TABLE_COLUMNS, "a results table", rebuild)
+
+
+def _read_csv(path: Path, columns: tuple[str, ...], what: str, rebuild: str, bools: bool = False) -> list[dict]:
+    """A table this package wrote: numbers as floats, '' as None (and True/False as bools if `bools`)."""
+    out = []
     try:
         f = open(path, newline="")
     except OSError as e:
         raise ValueError(f"{path}: cannot be read ({e.strerror})") from None
     with f:
         reader = csv.DictReader(f)
-        if reader.fieldnames is None or tuple(reader.fieldnames) != TABLE_COLUMNS:
-            raise ValueError(f"{path}: not a results table of this version (header differs); {rebuild}")
+        if reader.fieldnames is None or tuple(reader.fieldnames) != columns:
+            raise ValueError(f"{path}: not {what} of this version (header differs); {rebuild}")
         for i, row in enumerate(reader, start=2):
             if None in row or any(v is None for v in row.values()):
                 raise ValueError(f"{path}: line {i} is cut off or has extra cells; {rebuild}")
@@ -315,6 +323,8 @@ def read_table(path: Path) -> list[dict]:
             for k, v in row.items():
                 if v == "":
                     rec[k] = None
+                elif bools and v in ("True", "False"):
+                    rec[k] = v == "True"
                 else:
                     try:
                         rec[k] = float(v)
@@ -530,44 +540,10 @@ def robust_row(rec: dict) -> dict:
 
 def write_robust_table(path: Path, records: Iterable[dict]) -> Path:
     """robustness.csv: one row per condition's robustness result ('' marks no value)."""
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=ROBUST_COLUMNS)
-            w.writeheader()
-            for rec in records:
-                row = robust_row(rec)
-                w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
-
-    return fileio.write_atomic(Path(path), write)
+    return _write_csv(Path(path), ROBUST_COLUMNS, (robust_row(rec) for rec in records))
 
 
 def read_robust_table(path: Path) -> list[dict]:
     """robustness.csv back as dicts (numbers as floats, True/False as bools, '' as None); ValueError naming the
     file when it is not such a table."""
-    path = Path(path)
-    try:
-        f = open(path, newline="")
-    except OSError as e:
-        raise ValueError(f"{path}: cannot be read ({e.strerror})") from None
-    out = []
-    with f:
-        reader = csv.DictReader(f)
-        if reader.fieldnames is None or tuple(reader.fieldnames) != ROBUST_COLUMNS:
-            raise ValueError(f"{path}: not a robustness table of this version; rerun `tslip study --robust`")
-        for i, row in enumerate(reader, start=2):
-            if None in row or any(v is None for v in row.values()):
-                raise ValueError(f"{path}: line {i} is cut off or has extra cells; rerun `tslip study --robust`")
-            rec = {}
-            for k, v in row.items():
-                if v == "":
-                    rec[k] = None
-                elif v in ("True", "False"):
-                    rec[k] = v == "True"
-                else:
-                    try:
-                        rec[k] = float(v)
-                    except ValueError:
-                        rec[k] = v
-            out.append(rec)
-    return out
+    return _read_csv(Path(path), ROBUST_COLUMNS, "a robustness table", "rerun `tslip study --robust`", bools=True)

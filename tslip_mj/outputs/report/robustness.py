@@ -72,6 +72,18 @@ def _kind(reason: str | None) -> str:
             "step's riser"}.get(text, text)  # fmt: skip
 
 
+def _spectral_text(ok: list[dict]) -> str:
+    rho = [float(r["floquet_abs_max"]) for r in ok if _value(r, "floquet_abs_max") is not None]
+    if not rho:
+        return ""
+    below = sum(x < 1.0 for x in rho)
+    return (
+        f"The largest |Floquet multiplier| of the loop each gait runs in (its designed gains) is {min(rho):.3f} … "
+        f"{max(rho):.3f}: {below} of {len(rho)} below 1 (the stability table above uses the orbit solver's grid "
+        "gains instead). "
+    )
+
+
 def robustness_section(rows: list[dict] | None) -> Block:
     """The section, or nothing when the study has no robustness table."""
     if rows is None:
@@ -96,6 +108,7 @@ def robustness_section(rows: list[dict] | None) -> Block:
             else ""
         )
         + ". "
+        + _spectral_text(ok)
         + (
             "Not reached: " + "; ".join(f"{r['condition_id']} ({r['reason']})" for r in rows if r not in ok) + "."
             if len(ok) < len(rows)
