@@ -96,22 +96,33 @@ class TSLIPHipVectorEnv(VectorEnv):
         for info in infos:
             for key, value in info.items():
                 first.setdefault(key, value)
+        everywhere = all(len(info) == len(first) for info in infos)  # every env has every key (the usual case)
+        ones = np.ones(n, dtype=np.bool_) if everywhere else None
         out: dict = {}
         for key, value in first.items():
-            present = [i for i, info in enumerate(infos) if key in info]
             kind = type(value)
             if key == "final_obs" or isinstance(value, dict | np.ndarray):
-                for i in present:
-                    out = self._add_info(out, {key: infos[i][key]}, i)
+                for i, info in enumerate(infos):
+                    if key in info:
+                        out = self._add_info(out, {key: info[key]}, i)
                 continue
+            present = range(n) if everywhere else [i for i, info in enumerate(infos) if key in info]
             if kind in (int, float, bool) or issubclass(kind, np.number):
-                array = np.zeros(n, dtype=kind)
+                if everywhere:
+                    array = np.array([info[key] for info in infos], dtype=kind)
+                else:
+                    array = np.zeros(n, dtype=kind)
+                    for i in present:
+                        array[i] = infos[i][key]
             else:
                 array = np.full(n, fill_value=None, dtype=object)
-            for i in present:
-                array[i] = infos[i][key]
-            mask = np.zeros(n, dtype=np.bool_)
-            mask[present] = True
+                for i in present:
+                    array[i] = infos[i][key]
+            if everywhere:
+                mask = ones.copy()
+            else:
+                mask = np.zeros(n, dtype=np.bool_)
+                mask[list(present)] = True
             out[key] = array
             out[f"_{key}"] = mask
         return out
