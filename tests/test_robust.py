@@ -113,7 +113,16 @@ def test_robust_json_keys_files_and_exit_code(capsys, tmp_path) -> None:
     saved = json.loads((out / "robust.json").read_text())
     assert len(saved["details"]["trials"]) == 4 and len(saved["details"]["slice_trials"]) == 2
     assert saved["summary"]["step_down_max_m"] == s["step_down_max_m"]
-    assert (out / "robust.png").stat().st_size > 10_000 and (tmp_path / "r.rrd").stat().st_size > 10_000
+    assert (out / "robust.png").stat().st_size > 10_000
+    import rerun.chunk as rc
+
+    chunks = list(rc.RrdReader(tmp_path / "r.rrd").stream())
+    paths = {ch.entity_path for ch in chunks}
+    assert {"/basin/starts", "/basin/outcome", "/basin/trials/000/distance"} <= paths
+    ground = [ch for ch in chunks if ch.entity_path == "/step_down/world/ground" and ch.is_static]
+    assert ground and any(p.startswith("/step_down/world/trunk") for p in paths)
+    (strip,) = ground[-1].to_record_batch().to_pylist()[-1]["LineStrips3D:strips"]  # the last static write wins
+    assert min(p[1] for p in strip) == pytest.approx(-s["step_down_max_m"])  # the terrain drawn: the step's level
 
 
 def test_robust_without_a_gait_exits_1_with_the_reason(capsys) -> None:

@@ -10,8 +10,9 @@ runner falls, or `max_steps` pass.
   orbit's; the controller keeps its angles and sees the kicked apex as the change from the orbit's apex.
 - **Ground step** (`step_limit`): the gait runs on its orbit; the ground changes by Δh (down or up) at the foot's
   horizontal position at an apex, so the whole descent is over the new level and the foot lands on it (the
-  touch-down event is on the ground under the foot, `tslip_mj.core.terrain`). Bisection on Δh to `STEP_RESOLUTION`
-  finds the largest step after which the loop returns to the orbit (assuming the outcome is monotone in Δh).
+  touch-down event is on the ground under the foot, `tslip_mj.core.terrain`). Steps of 1, 2, 3, ... cm are tried
+  until one does not return, then bisection to `STEP_RESOLUTION`: the largest step after which the loop returns
+  to the orbit with every smaller step (on that scan) returning too.
 
 The controller sees the apex height above the ground under the CoM (what a leg-length sensor gives), so after a
 step the orbit it returns to is the same gait on the new level. "Back on the orbit": the scaled distance
@@ -40,6 +41,7 @@ RETURN_TOL = 0.01  # scaled distance to the orbit that counts as back on it (0.1
 RETURN_STEPS = 3  # consecutive apexes within RETURN_TOL
 MAX_STEPS = 1500  # apex-to-apex steps before a trial is a timeout
 STEP_RESOLUTION = 1e-3  # m, bisection of the ground step
+STEP_SCAN = 0.01  # m, ground steps tried in turn before the bisection (the limit is below the first failure)
 STEP_DOWN_MAX = 0.5  # m, largest step down searched
 STEP_UP_MAX = 0.2  # m, largest step up searched
 
@@ -306,14 +308,21 @@ class StepLimit:
 
 
 def step_limit(
-    loop: SteadyLoop, direction: str, resolution: float = STEP_RESOLUTION, maximum: float | None = None
+    loop: SteadyLoop,
+    direction: str,
+    resolution: float = STEP_RESOLUTION,
+    maximum: float | None = None,
+    scan: float = STEP_SCAN,
 ) -> StepLimit:
-    """Bisection for the largest step `direction` ("down"/"up") after which the loop returns to the orbit."""
+    """The largest step `direction` ("down"/"up") after which the loop returns to the orbit, every smaller one
+    returning too: steps of `scan`, `2 scan`, ... until the first that does not return (or `maximum`), then
+    bisection between the last that returned and it, to `resolution`."""
     if direction not in ("down", "up"):
         raise ValueError(f"direction = {direction!r} is not allowed: choose down or up")
     sign = -1.0 if direction == "down" else 1.0
-    hi = maximum if maximum is not None else (STEP_DOWN_MAX if direction == "down" else STEP_UP_MAX)
+    top = maximum if maximum is not None else (STEP_DOWN_MAX if direction == "down" else STEP_UP_MAX)
     check_range("resolution", resolution, 1e-6, 0.1, "m")
+    check_range("scan", scan, resolution, 1.0, "m")
     tried: list[tuple[float, str, int]] = []
     reasons: dict[float, str] = {}
 
@@ -323,9 +332,16 @@ def step_limit(
         reasons[h] = trial.reason
         return trial.outcome == "returned"
 
-    if returns(hi):
-        return StepLimit(direction, hi, None, tried)
-    lo = 0.0
+    lo, hi = 0.0, None
+    k = 1
+    while hi is None:
+        h = round(min(k * scan, top), 9)
+        if not returns(h):
+            hi = h
+        elif h >= top:
+            return StepLimit(direction, h, None, tried)
+        else:
+            lo, k = h, k + 1
     while hi - lo > resolution:
         mid = round(round(0.5 * (lo + hi) / resolution) * resolution, 9)  # on the resolution's grid
         if not lo < mid < hi:
@@ -432,7 +448,7 @@ def robustness(
         seconds["basin_slice"] = time.perf_counter() - t
     for direction in ("down", "up"):
         t = time.perf_counter()
-        stage(f"largest step {direction} (bisection to {STEP_RESOLUTION * 1e3:g} mm)")
+        stage(f"largest step {direction} (scan by {STEP_SCAN * 1e2:g} cm, bisection to {STEP_RESOLUTION * 1e3:g} mm)")
         lim = step_limit(loop, direction)
         summary[f"step_{direction}_max_m"] = lim.largest_m
         summary[f"step_{direction}_capped"] = lim.bound_m is None

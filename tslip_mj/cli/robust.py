@@ -2,7 +2,7 @@
 
 Designs and runs the paper's controller (`tslip run --method controller`), then the basin of kicked apexes (Sobol
 points around the orbit: apex height, speed, pitch, pitch rate), a pitch x pitch-rate slice of it, and the largest
-ground step down and up after which the controller returns to the orbit (bisection to 1 mm); see
+ground step down and up after which the controller returns to the orbit (1 cm scan, then bisection to 1 mm); see
 `tslip_mj.analysis.robust`. Exit 0: measured; 1: the condition has no gait (or the controller does not reach it);
 2: bad input.
 """

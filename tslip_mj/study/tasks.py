@@ -241,7 +241,7 @@ def robust_key(spec: StudySpec, trials: int, seed: int) -> str:
         "seed": seed,
         "ranges": dataclasses.asdict(robust.BasinRanges()),
         "return": [robust.RETURN_TOL, robust.RETURN_STEPS, robust.MAX_STEPS],
-        "steps": [robust.STEP_RESOLUTION, robust.STEP_DOWN_MAX, robust.STEP_UP_MAX],
+        "steps": [robust.STEP_RESOLUTION, robust.STEP_SCAN, robust.STEP_DOWN_MAX, robust.STEP_UP_MAX],
     }
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
 
