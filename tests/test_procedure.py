@@ -14,9 +14,10 @@ from tslip_mj.controllers.two_phase import Phase1Stage, TwoPhaseController, TwoP
 
 from tslip_mj.analysis import control_design as cd
 from tslip_mj.analysis.damping import default_damping
+from tslip_mj.analysis.decay import decay_check
 from tslip_mj.analysis.floquet import closed_loop_matrix
 from tslip_mj.analysis.orbit import solve_orbit
-from tslip_mj.analysis.procedure import decay_check, design_phase2, run_paper_procedure
+from tslip_mj.analysis.procedure import design_phase2, run_paper_procedure
 from tslip_mj.core.params import SimConfig, TSLIPParams
 
 TD = math.radians(-10.0)

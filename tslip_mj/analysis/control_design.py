@@ -1,7 +1,7 @@
 """Per-condition design of the paper's two-phase controller from the Floquet multipliers of both phases.
 
 The paper tunes its gains per condition (Sec. IV-A). Here the tuning is a computation on Jacobians of the
-MuJoCo return map (checked against the nonlinear loop by `tslip_mj.procedure.decay_check`):
+MuJoCo return map (checked against the nonlinear loop by `tslip_mj.analysis.decay.decay_check`):
 
 - **Phase 1 (VP + PID, extended Raibert law)** is a gait of its own: its return map has the PID inside every
   stance and the VP at a fixed angle (`phase1_vp_angle`). `solve_phase1_orbit` finds its periodic orbit (Newton;

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from .. import fileio
 from ..core.status import Status
-from . import storage
+from . import robust_table, storage
 from .spec import StudySpec, provenance
 from .tasks import EXTRAS, EXTRAS_SPEED, chain_task, extras_task, robust_key, robust_task, tune_task
 
@@ -223,7 +223,7 @@ def run_study(
     if out.is_dir() and (out / storage.RESULT_FILE).exists():
         raise ValueError(f"--out {out}: a `tslip run --out` folder (one condition), not a study folder")
     try:
-        for sub in (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR, storage.ROBUST_DIR):
+        for sub in (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR, robust_table.ROBUST_DIR):
             (out / sub).mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ValueError(f"--out {out}: cannot create the folder ({e.strerror})") from None
@@ -264,7 +264,7 @@ def _run_robust(spec, out, workers, scheduler, executor, progress, options: Robu
         rec = storage.read_result(out, cid, hashes)
         if rec is None or rec["status"] != Status.OK:
             continue
-        if storage.read_robust(out, cid, key, on_problem=lambda m: print(f"tslip study: {m}", file=sys.stderr)):
+        if robust_table.read_robust(out, cid, key, on_problem=lambda m: print(f"tslip study: {m}", file=sys.stderr)):
             done.append(cid)
         else:
             todo.append((v, r, rec["params"]["c"]))
@@ -295,10 +295,10 @@ def _run_robust(spec, out, workers, scheduler, executor, progress, options: Robu
         print(f"tslip study: {e}", file=sys.stderr)
     recs = []
     for v, r in sorted(spec.conditions):
-        rec = storage.read_robust(out, storage.condition_id(v, r), key)
+        rec = robust_table.read_robust(out, storage.condition_id(v, r), key)
         if rec is not None:
             recs.append(rec)
-    return storage.write_robust_table(out / storage.ROBUST_TABLE_FILE, recs)
+    return robust_table.write_robust_table(out / robust_table.ROBUST_TABLE_FILE, recs)
 
 
 def _run_locked(spec, out, workers, scheduler, executor, progress, extras, reuse_stale) -> Path:

@@ -25,7 +25,7 @@ from ..analysis.records import gait_record
 from ..controllers.state import ApexState
 from ..controllers.supervisor import PaperControllerParams
 from ..core.status import Status
-from . import storage
+from . import robust_table, storage
 from .spec import StudySpec, provenance
 
 EXTRAS_SPEED = 5.0  # m/s: the speed of the comparison runs (the grid speed nearest to it)
@@ -255,13 +255,13 @@ def robust_task(spec: StudySpec, speed: float, r_vp: float, c: float, root: str,
     root_p = Path(root)
     cid = storage.condition_id(speed, r_vp)
     key = robust_key(spec, trials, seed)
-    if storage.read_robust(root_p, cid, key) is not None:
+    if robust_table.read_robust(root_p, cid, key) is not None:
         return cid
     params = spec.params.replace(c=c, damping=spec.damping)
     summary, loop, details = robustness(params, speed, r_vp, spec.theta_des, spec.config, trials, seed)
     rec = robust_record(summary, loop, details)
     rec.update({"condition_id": cid, "robust_key": key, "c": c, "provenance": provenance(spec.config)})
-    fileio.write_json(storage.robust_path(root_p, cid), rec)
+    fileio.write_json(robust_table.robust_path(root_p, cid), rec)
     return cid
 
 

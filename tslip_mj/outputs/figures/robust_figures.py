@@ -17,7 +17,8 @@ import matplotlib
 import numpy as np
 from matplotlib.lines import Line2D
 
-from ...study.storage import ROBUST_TABLE_FILE, StudyData, read_robust_table
+from ...study.robust_table import ROBUST_TABLE_FILE, read_robust_table
+from ...study.storage import StudyData
 from .style import RC, new_figure, note, save, styled, suptitle
 
 OUTCOME_STYLE = {

@@ -1,0 +1,77 @@
+"""The robustness results of a study folder (`tslip study --robust`): robust/<condition id>.json, one per
+condition, and robustness.csv, the table the report and Fig. 11 are made from."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+from .storage import UnreadableFile, _read_csv, _write_csv, read_json
+
+ROBUST_DIR = "robust"
+ROBUST_TABLE_FILE = "robustness.csv"
+ROBUST_COLUMNS = (
+    ("condition_id", "speed", "r_vp", "c", "status", "reason", "controller_variant", "controller_steps")
+    + ("floquet_abs_max", "basin_fraction", "basin_n", "basin_steps_median", "basin_fell", "basin_timeout")
+    + ("step_down_max_m", "step_down_capped", "step_down_failure", "step_up_max_m", "step_up_capped")
+    + ("step_up_failure", "seconds")
+)
+
+
+def robust_path(root: Path, cid: str) -> Path:
+    return Path(root) / ROBUST_DIR / f"{cid}.json"
+
+
+def read_robust(root: Path, cid: str, key: str, on_problem=None) -> dict | None:
+    """The saved robustness result of a condition computed with this key (inputs and test settings), or None."""
+    path = robust_path(root, cid)
+    try:
+        rec = read_json(path)
+    except UnreadableFile as e:
+        if on_problem is not None:
+            on_problem(f"{e}: the robustness test is run again")
+        return None
+    if rec is None or rec.get("robust_key") != key or "summary" not in rec:
+        return None
+    return rec
+
+
+def robust_row(rec: dict) -> dict:
+    s = rec["summary"]
+    b = s.get("basin") or {}
+    out = b.get("outcomes") or {}
+    row = {
+        "condition_id": rec["condition_id"],
+        "speed": s["speed"],
+        "r_vp": s["r_vp"],
+        "c": rec.get("c"),
+        "status": s["status"],
+        "reason": s["reason"],
+        "controller_variant": s.get("controller_variant"),
+        "controller_steps": s.get("controller_steps"),
+        "floquet_abs_max": s.get("floquet_abs_max"),
+        "basin_fraction": b.get("fraction"),
+        "basin_n": b.get("n"),
+        "basin_steps_median": b.get("steps_median"),
+        "basin_fell": out.get("fell"),
+        "basin_timeout": out.get("timeout"),
+        "step_down_max_m": s.get("step_down_max_m"),
+        "step_down_capped": s.get("step_down_capped"),
+        "step_down_failure": s.get("step_down_failure"),
+        "step_up_max_m": s.get("step_up_max_m"),
+        "step_up_capped": s.get("step_up_capped"),
+        "step_up_failure": s.get("step_up_failure"),
+        "seconds": (s.get("seconds") or {}).get("total"),
+    }
+    return {k: ("" if v is None else v) for k, v in row.items()}
+
+
+def write_robust_table(path: Path, records: Iterable[dict]) -> Path:
+    """robustness.csv: one row per condition's robustness result ('' marks no value)."""
+    return _write_csv(Path(path), ROBUST_COLUMNS, (robust_row(rec) for rec in records))
+
+
+def read_robust_table(path: Path) -> list[dict]:
+    """robustness.csv back as dicts (numbers as floats, True/False as bools, '' as None); ValueError naming the
+    file when it is not such a table."""
+    return _read_csv(Path(path), ROBUST_COLUMNS, "a robustness table", "rerun `tslip study --robust`", bools=True)
