@@ -65,9 +65,49 @@ Entity paths (relative to that prefix):
 | `controller/...` | Scalars | per-step apex state, touch-down and VP angle of the settling controller |
 | `solver/residual` | Scalars | Newton residual of the orbit solver (`newton_iteration` timeline) |
 
+A model with several legs (the biped; found from the series' field names, `legs.model_of`): the monopod's
+`info`, `world`, `world/ground`, `world/trunk/...`, `world/com_frame/...`, `world/vp/target`,
+`world/com_path/step_NNNN`, `hip_frame`, `hip_frame/hip`, `series/trunk/...` and `events/apex` are as above (the
+estimated VP and `events/apex` as below); the per-leg content moves under each leg's label `<leg>` (`right`,
+`left`), each leg drawn in its own colour (`entities.LEG_COLOURS`). A repeated steady step exchanges the legs
+(copy k draws leg i with the saved step's leg i + k mod n: the symmetric gait's next step); the swing leg is drawn
+where the model holds it, so its foot jumps to the touch-down angle at the section.
+
+| entity path | archetype | content |
+|---|---|---|
+| `world/legs/<leg>` | LineStrips3D | leg hip -> foot, in the leg's colour (thicker in stance) |
+| `world/legs/<leg>/foot` | Points3D | the leg's foot |
+| `world/grf/<leg>/total` | Arrows3D | the leg's GRF at its foot (its stance only), in the leg's colour |
+| `world/grf/<leg>/spring`, `.../damper`, `.../hip` | Arrows3D | its parts (grf_parts of the leg) |
+| `world/grf/<leg>/constraint` | Arrows3D | the leg's GRF measured by MuJoCo's foot constraint |
+| `world/grf/<leg>/foot_to_vp` | LineStrips3D | the leg's foot -> target VP (its stance only) |
+| `world/grf/total` | Arrows3D | sum of the stance legs' GRF where it acts (legs.total_grf: centre of pressure) |
+| `world/com_frame/vp_estimated` | Points3D | estimated VP of the step, both legs' stance GRF lines (CoM frame) |
+| `hip_frame/legs/<leg>/foot`, `.../grf` | Points3D, Arrows3D | the leg's foot and GRF from the hip (stance) |
+| `hip_frame/legs/<leg>/grf_lines` | LineStrips3D | the leg's stance GRF lines so far (as `hip_frame/grf_lines`) |
+| `hip_frame/vp_target` | Points3D | target VP from the hip while a leg is on the ground (the legs share the hip) |
+| `hip_frame/vp_estimated` | Points3D | estimated VP of the step, both legs' lines (hip frame); both at the section |
+| `series/legs/<leg>/l`, `series/legs/<leg>/l_dot` | Scalars | the leg's length (m), rate (m/s) |
+| `series/legs/<leg>/leg_force/f_sp`, `.../f_dp`, `.../f_a` | Scalars | its spring, damper, axial force (N) |
+| `series/legs/<leg>/grf/x`, `series/legs/<leg>/grf/y` | Scalars | its GRF components (N) |
+| `series/legs/<leg>/hip_torque/vp`, `.../pid`, `.../total` | Scalars | its hip torque, VP and PID parts (N m) |
+| `series/legs/<leg>/power/leg`, `.../hip`, `.../damper` | Scalars | its powers on the body (W), metrics.powers |
+| `series/legs/<leg>/work/leg`, `.../hip`, `.../damper` | Scalars | its cumulative works since the step's start (J) |
+| `series/legs/<leg>/stance` | Scalars | 1 while the leg is on the ground, 0 otherwise |
+| `series/grf/x`, `series/grf/y` | Scalars | the total GRF (N): the sum over the legs |
+| `series/power/leg`, `series/power/hip`, `series/power/damper` | Scalars | the legs' powers summed (W) |
+| `series/work/leg`, `series/work/hip`, `series/work/damper` | Scalars | the legs' cumulative works summed (J) |
+| `series/energy/mechanical` | Scalars | the trunk's energy and every stance leg's spring energy (J) |
+| `events/touchdown_<leg>`, `events/takeoff_<leg>` | TextLog | each leg's touch-down, take-off (the machine's names) |
+| `events/apex` | TextLog | the section ending the step (flight apex running, stance leg vertical walking) |
+
+The default blueprint's time-series panels show the monopod's entities and, for a model with several legs, the
+sums at the same paths and every leg's series beside them.
+
 Modules: `entities` (application id, colours, the series list, the blueprint), `sinks` (file / viewer / server),
-`draw` (the per-sample content), `summary` (the info panel, the controller's and solver's convergence),
-`logger` (`RerunLogger`), `view` (`tslip view`).
+`draw` (the per-sample content), `legs` (the model of a series, and the content of a model with several legs),
+`summary` (the info panel, the controller's and solver's convergence), `logger` (`RerunLogger`), `view`
+(`tslip view`).
 """
 
 from .draw import decimated_rows

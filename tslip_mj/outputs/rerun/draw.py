@@ -8,7 +8,7 @@ estimated VP. It only reads the series (metrics.grf_parts, powers, ...); nothing
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -54,11 +54,12 @@ def event_rows(s: Series) -> dict[str, np.ndarray]:
     }
 
 
-def decimated_rows(s: Series, decimation: int) -> np.ndarray:
-    """Rows to log: every `decimation`-th sample, the last one and every event sample (both take-off rows)."""
+def decimated_rows(s: Series, decimation: int, events: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
+    """Rows to log: every `decimation`-th sample, the last one and every event sample (both take-off rows);
+    `events` are the event rows (the monopod's `event_rows` by default)."""
     n = s["t"].size
     rows = [np.arange(0, n, decimation), [n - 1]]
-    for r in event_rows(s).values():
+    for r in (event_rows(s) if events is None else events).values():
         rows.append(r)
         rows.append(r[r > 0] - 1)  # the sample before the event: last of flight at TD, last of stance at TO
     return np.unique(np.concatenate(rows).astype(np.int64))
@@ -166,21 +167,48 @@ def send_rows(b: Batch, r: Rows) -> None:
 
 def send_body(b: Batch, r: Rows) -> None:
     """The trunk body frame, the non-rotating CoM frame, the leg, the foot and the target VP."""
+    send_frames(b, r)
+    send_leg(b, r)
+    send_vp_target(b, r)
+
+
+def send_frames(b: Batch, r: Rows) -> None:
+    """The trunk body frame and the non-rotating CoM frame."""
     s, idx, n = r.s, r.idx, r.idx.size
     x, y, th = s["x"][idx] + r.x_offset, s["y"][idx], s["theta"][idx]
     quat = np.column_stack([np.zeros(n), np.zeros(n), np.sin(0.5 * th), np.cos(0.5 * th)])
     b.send("world/trunk", idx, rr.Transform3D.columns(translation=_xyz(x, y), quaternion=quat))
     b.send("world/com_frame", idx, rr.Transform3D.columns(translation=_xyz(x, y)))
+
+
+def send_leg(
+    b: Batch,
+    r: Rows,
+    leg: str = "world/leg",
+    foot: str = "world/foot",
+    colour: Colour = LEG,
+    radius: float = 0.006,
+    swing_radius: float | None = None,
+) -> None:
+    """The leg hip -> foot and the foot of r's leg (`swing_radius`: the leg's width off the ground, else `radius`)."""
+    idx, n = r.idx, r.idx.size
     hx, hy = r.hip
     legs = np.stack([_xyz(hx[idx] + r.x_offset, hy[idx]), r.feet(idx)], axis=1)
-    b.send("world/leg", idx, rr.LineStrips3D.columns(strips=legs, colors=_tile(LEG, n), radii=np.full(n, 0.006)))
-    b.send("world/foot", idx, rr.Points3D.columns(positions=r.feet(idx), radii=np.full(n, 0.03)))
+    radii = np.full(n, radius) if swing_radius is None else np.where(r.stance[idx], radius, swing_radius)
+    b.send(leg, idx, rr.LineStrips3D.columns(strips=legs, colors=_tile(colour, n), radii=radii))
+    b.send(foot, idx, rr.Points3D.columns(positions=r.feet(idx), radii=np.full(n, 0.03)))
+
+
+def send_vp_target(b: Batch, r: Rows) -> None:
+    """The target VP in the world."""
+    n = r.idx.size
     cols = rr.Points3D.columns(positions=r.vp_points, colors=_tile(VP, n), radii=np.full(n, 0.03))
-    b.send("world/vp/target", idx, cols)
+    b.send("world/vp/target", r.idx, cols)
 
 
-def send_grf(b: Batch, r: Rows) -> None:
-    """The GRF and its parts at the foot, and the line foot -> target VP (stance only)."""
+def send_grf(b: Batch, r: Rows, at: str = "world/grf", total: Colour = GRF["total"]) -> None:
+    """The GRF and its parts at the foot, and the line foot -> target VP (stance only), under `at`; the GRF's
+    own arrow in the colour `total`."""
     g, s, ks, m = r.grf, r.s, r.ks, r.ks.size
     feet = r.feet(ks)
     parts = {
@@ -194,30 +222,34 @@ def send_grf(b: Batch, r: Rows) -> None:
         cols = rr.Arrows3D.columns(
             vectors=_xyz(gx[ks], gy[ks]) * GRF_SCALE,
             origins=feet,
-            colors=_tile(GRF[name], m),
+            colors=_tile(total if name == "total" else GRF[name], m),
             radii=np.full(m, 0.012 if name == "total" else 0.008),
         )
-        b.send(f"world/grf/{name}", r.idx, cols.partition(r.lengths))
+        b.send(f"{at}/{name}", r.idx, cols.partition(r.lengths))
     f2v = np.stack([feet, r.vp_points[r.stance[r.idx]]], axis=1)
     cols = rr.LineStrips3D.columns(strips=f2v, colors=_tile(VP, m), radii=np.full(m, 0.004))
-    b.send("world/grf/foot_to_vp", r.idx, cols.partition(r.lengths))
+    b.send(f"{at}/foot_to_vp", r.idx, cols.partition(r.lengths))
 
 
-def send_hip_frame(b: Batch, r: Rows) -> None:
-    """Foot, target VP and current GRF in the non-rotating hip frame (stance only)."""
+def send_hip_frame(
+    b: Batch, r: Rows, at: str = "hip_frame", total: Colour = GRF["total"], vp_target: bool = True
+) -> None:
+    """Foot, target VP (with `vp_target`) and current GRF (in the colour `total`) in the non-rotating hip frame
+    (stance only), under `at`."""
     s, ks, m = r.s, r.ks, r.ks.size
     hx, hy = r.hip
     rel_f = _xyz(s["foot_x"][ks] - hx[ks], s["foot_y"][ks] - hy[ks])
-    rel_v = r.vp_points[r.stance[r.idx]] - _xyz(hx[ks] + r.x_offset, hy[ks])
-    b.send("hip_frame/foot", r.idx, rr.Points3D.columns(positions=rel_f, radii=np.full(m, 0.02)).partition(r.lengths))
-    cols = rr.Points3D.columns(positions=rel_v, colors=_tile(VP, m), radii=np.full(m, 0.025))
-    b.send("hip_frame/vp_target", r.idx, cols.partition(r.lengths))
+    b.send(f"{at}/foot", r.idx, rr.Points3D.columns(positions=rel_f, radii=np.full(m, 0.02)).partition(r.lengths))
+    if vp_target:
+        rel_v = r.vp_points[r.stance[r.idx]] - _xyz(hx[ks] + r.x_offset, hy[ks])
+        cols = rr.Points3D.columns(positions=rel_v, colors=_tile(VP, m), radii=np.full(m, 0.025))
+        b.send(f"{at}/vp_target", r.idx, cols.partition(r.lengths))
     vec = _xyz(r.grf["grf_x"][ks], r.grf["grf_y"][ks]) * GRF_SCALE
-    cols = rr.Arrows3D.columns(vectors=vec, origins=rel_f, colors=_tile(GRF["total"], m), radii=np.full(m, 0.01))
-    b.send("hip_frame/grf", r.idx, cols.partition(r.lengths))
+    cols = rr.Arrows3D.columns(vectors=vec, origins=rel_f, colors=_tile(total, m), radii=np.full(m, 0.01))
+    b.send(f"{at}/grf", r.idx, cols.partition(r.lengths))
 
 
-def send_grf_lines(b: Batch, r: Rows) -> None:
+def send_grf_lines(b: Batch, r: Rows, path: str = "hip_frame/grf_lines") -> None:
     """Fig. 4: each logged stance sample's GRF line from the foot in the hip frame; a row shows those so far."""
     rows = r.ks
     if rows.size == 0:
@@ -236,7 +268,7 @@ def send_grf_lines(b: Batch, r: Rows) -> None:
     counts = np.searchsorted(lines, rows, side="right")
     sel = np.concatenate([np.arange(c, dtype=np.int64) for c in counts])
     cols = rr.LineStrips3D.columns(strips=strips[sel], colors=colours[sel], radii=np.full(sel.size, -0.5))
-    b.send("hip_frame/grf_lines", rows, cols.partition(counts))
+    b.send(path, rows, cols.partition(counts))
 
 
 def send_com_path(b: Batch, r: Rows) -> None:
@@ -298,18 +330,20 @@ def send_events(b: Batch, r: Rows) -> None:
     b.rec.reset_time()
 
 
-def event_text(name: str, s: Series, row: int, step: int, x_offset: float) -> str:
-    """The text of a touch-down, take-off or apex event, with the state there."""
+def event_text(name: str, s: Series, row: int, step: int, x_offset: float, leg: str = "") -> str:
+    """The text of a touch-down, take-off or apex event, with the state there (`leg`: the label of the leg that
+    lands or takes off, in a model with several)."""
     th = math.degrees(float(s["theta"][row]))
     rate = math.degrees(float(s["omega"][row]))
+    of = f" of the {leg} leg" if leg else ""
     if name == "touchdown":
-        leg = 90.0 - math.degrees(float(s["psi"][row]))
+        angle = 90.0 - math.degrees(float(s["psi"][row]))
         return (
-            f"step {step}: touch-down, trunk {th:.4f} deg, leg angle {leg:.3f} deg, "
+            f"step {step}: touch-down{of}, trunk {th:.4f} deg, leg angle {angle:.3f} deg, "
             f"foot x {float(s['foot_x'][row]) + x_offset:.4f} m"
         )
     if name == "takeoff":
-        return f"step {step}: take-off, trunk {th:.4f} deg, rate {rate:.3f} deg/s"
+        return f"step {step}: take-off{of}, trunk {th:.4f} deg, rate {rate:.3f} deg/s"
     return (
         f"step {step}: apex, y {float(s['y'][row]):.4f} m, x_dot {float(s['vx'][row]):.4f} m/s, "
         f"trunk {th:.4f} deg, rate {rate:.3f} deg/s"
@@ -338,8 +372,14 @@ def log_estimated_vp(b: Batch, s: Series, params: TSLIPParams) -> None:
 
 
 # --- the static scene -----------------------------------------------------------------------------------------
-def log_static(rec: rr.RecordingStream, prefix: str, params: TSLIPParams) -> None:
-    """What does not move: view coordinates, ground, the trunk's drawing in its frame, the series' styles."""
+def log_static(
+    rec: rr.RecordingStream,
+    prefix: str,
+    params: TSLIPParams,
+    series: Sequence[tuple[str, str, Colour]] = SERIES,
+) -> None:
+    """What does not move: view coordinates, ground, the trunk's drawing in its frame, the styles of `series`
+    (entity under series/, name, colour; the monopod's by default)."""
 
     def log(path: str, entity: Any) -> None:
         rec.log(f"{prefix}{path}", entity, static=True)
@@ -359,5 +399,5 @@ def log_static(rec: rr.RecordingStream, prefix: str, params: TSLIPParams) -> Non
     corners = [[-VIEW_HALF_WIDTH, -1.1 * params.l0, 0.0], [VIEW_HALF_WIDTH, 0.6, 0.0]]
     log("world/com_frame/view_target", rr.Points3D(corners, colors=[(0, 0, 0, 0)], radii=1e-4))
     log("hip_frame/hip", rr.Points3D([[0.0, 0.0, 0.0]], radii=0.02, labels=["H"]))
-    for path, name, colour in SERIES:
+    for path, name, colour in series:
         log(f"series/{path}", rr.SeriesLines(names=name, colors=[colour]))

@@ -1,5 +1,6 @@
 """Where things go in a recording and how they look: the application id, scales and colours, the time-series
-entities, and the default blueprint (the entity paths are tabled in `tslip_mj.outputs.rerun`)."""
+entities (the monopod's, and per leg of a model with several), and the default blueprint (the entity paths are
+tabled in `tslip_mj.outputs.rerun`)."""
 
 from __future__ import annotations
 
@@ -28,6 +29,10 @@ GRF: dict[str, Colour] = {
     "hip": (210, 80, 210),
     "constraint": (120, 120, 120),
 }
+LEG_COLOURS: dict[str, Colour] = {  # a model with several legs: each leg's drawing and series, by its label
+    "right": (255, 140, 170),
+    "left": (100, 210, 255),
+}
 CCW: Colour = (80, 140, 255)  # a GRF line whose moment about the CoM turns the trunk backward
 CW: Colour = (255, 90, 90)  # ... forward
 
@@ -54,19 +59,74 @@ SERIES: tuple[tuple[str, str, Colour], ...] = (
     ("energy/mechanical", "E mech (J)", (230, 230, 120)),
     ("phase/stance", "stance", GREY),
 )
-# time-series panels of the default blueprint: (origin under series/, title)
-PANELS: tuple[tuple[str, str], ...] = (
-    ("trunk/theta_deg", "Trunk angle (deg)"),
-    ("trunk/theta_dot_deg_s", "Trunk rate (deg/s)"),
-    ("leg/l", "Leg length (m)"),
-    ("leg/l_dot", "Leg rate (m/s)"),
-    ("leg_force", "Leg forces F_sp, F_dp, F_a (N)"),
-    ("grf", "GRF (N)"),
-    ("hip_torque", "Hip torque: VP, PID parts (N m)"),
-    ("power", "Power: leg, hip, damper (W)"),
-    ("work", "Cumulative work in the step (J)"),
-    ("energy", "Mechanical energy (J)"),
+# a model with several legs: each leg's series under series/legs/<leg>/ (entity, SeriesLines name, brightness of
+# the leg's colour: the main quantity of a panel full, its parts darker)
+LEG_SERIES: tuple[tuple[str, str, float], ...] = (
+    ("l", "leg length (m)", 1.0),
+    ("l_dot", "leg rate (m/s)", 1.0),
+    ("leg_force/f_sp", "F_sp (N)", 0.7),
+    ("leg_force/f_dp", "F_dp (N)", 0.45),
+    ("leg_force/f_a", "F_a (N)", 1.0),
+    ("grf/x", "GRF x (N)", 0.6),
+    ("grf/y", "GRF y (N)", 1.0),
+    ("hip_torque/vp", "tau VP (N m)", 0.7),
+    ("hip_torque/pid", "tau PID (N m)", 0.45),
+    ("hip_torque/total", "tau hip (N m)", 1.0),
+    ("power/leg", "P leg (W)", 1.0),
+    ("power/hip", "P hip (W)", 0.7),
+    ("power/damper", "P damper (W)", 0.45),
+    ("work/leg", "W leg (J)", 1.0),
+    ("work/hip", "W hip (J)", 0.7),
+    ("work/damper", "W damper (J)", 0.45),
+    ("stance", "stance", 1.0),
 )
+# ... and the trunk's and the legs' sums under series/ (entity, SeriesLines name, colour)
+LEGS_SUM_SERIES: tuple[tuple[str, str, Colour], ...] = (
+    ("trunk/theta_deg", "trunk angle (deg)", TRUNK),
+    ("trunk/theta_dot_deg_s", "trunk rate (deg/s)", TRUNK),
+    ("grf/x", "total GRF x (N)", (240, 100, 100)),
+    ("grf/y", "total GRF y (N)", (100, 160, 240)),
+    ("power/leg", "P legs, sum (W)", LEG),
+    ("power/hip", "P hips, sum (W)", GRF["hip"]),
+    ("power/damper", "P dampers, sum (W)", GRF["damper"]),
+    ("work/leg", "W legs, sum (J)", LEG),
+    ("work/hip", "W hips, sum (J)", GRF["hip"]),
+    ("work/damper", "W dampers, sum (J)", GRF["damper"]),
+    ("energy/mechanical", "E mech (J)", (230, 230, 120)),
+)
+
+
+def leg_series_styles(label: str) -> tuple[tuple[str, str, Colour], ...]:
+    """The series styles (entity under series/, name, colour) of one leg of a model with several."""
+    r, g, b = LEG_COLOURS.get(label, LEG)
+    return tuple(
+        (f"legs/{label}/{path}", f"{label}: {name}", (round(r * f), round(g * f), round(b * f)))
+        for path, name, f in LEG_SERIES
+    )
+
+
+# time-series panels of the default blueprint: (origin under series/, title, the entities under
+# series/legs/<leg>/ a model with several legs adds to it, for every leg label of LEG_COLOURS)
+PANELS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("trunk/theta_deg", "Trunk angle (deg)", ()),
+    ("trunk/theta_dot_deg_s", "Trunk rate (deg/s)", ()),
+    ("leg/l", "Leg length (m)", ("l",)),
+    ("leg/l_dot", "Leg rate (m/s)", ("l_dot",)),
+    ("leg_force", "Leg forces F_sp, F_dp, F_a (N)", ("leg_force",)),
+    ("grf", "GRF (N)", ("grf",)),
+    ("hip_torque", "Hip torque: VP, PID parts (N m)", ("hip_torque",)),
+    ("power", "Power: leg, hip, damper (W)", ("power",)),
+    ("work", "Cumulative work in the step (J)", ("work",)),
+    ("energy", "Mechanical energy (J)", ()),
+)
+
+
+def _panel(prefix: str, origin: str, name: str, leg_parts: tuple[str, ...]) -> rrb.TimeSeriesView:
+    """A time-series panel: its origin's entities (the monopod's, or a model's sums), and each leg's `leg_parts`."""
+    if not leg_parts:
+        return rrb.TimeSeriesView(origin=f"{prefix}series/{origin}", name=name)
+    legs = [f"+ {prefix}series/legs/{label}/{part}/**" for label in LEG_COLOURS for part in leg_parts]
+    return rrb.TimeSeriesView(origin=f"{prefix}series/{origin}", name=name, contents=["+ $origin/**", *legs])
 
 
 # --- blueprint ------------------------------------------------------------------------------------------------
@@ -103,7 +163,7 @@ def _hip_view(prefix: str) -> rrb.Spatial3DView:
 
 def layout(prefix: str) -> rrb.Container:
     """One condition's views: world and hip frame left, time series right, events and info in tabs."""
-    panels = [rrb.TimeSeriesView(origin=f"{prefix}series/{o}", name=n) for o, n in PANELS]
+    panels = [_panel(prefix, o, n, parts) for o, n, parts in PANELS]
     extra = rrb.Tabs(
         rrb.TextLogView(origin=f"{prefix}events", name="Events"),
         rrb.TimeSeriesView(origin=f"{prefix}controller", name="Controller convergence"),

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
@@ -16,7 +16,8 @@ from ...controllers.virtual_point import VirtualPoint
 from ...core.params import TSLIPParams
 from ...core.series import SERIES_FIELDS
 from ...study.storage import SavedStep
-from .draw import Batch, Rows, decimated_rows, log_static, send_rows
+from .draw import Batch, Rows, log_static, send_rows
+from .legs import logged_rows, model_label, send_step, series_styles, turned
 from .sinks import FALLBACK_RRD, Recording, SinkOptions
 from .summary import log_history, record_markdown
 
@@ -112,11 +113,11 @@ class RerunLogger:
         self.close()
 
     # --- static content -------------------------------------------------------------------------------------
-    def _static(self, prefix: str, params: TSLIPParams) -> None:
-        """The static scene, once per prefix."""
+    def _static(self, prefix: str, params: TSLIPParams, series: Mapping[str, np.ndarray] | None = None) -> None:
+        """The static scene, once per prefix (the series' styles of the model of `series`, the monopod's if None)."""
         if prefix not in self._static_done:
             self._static_done.add(prefix)
-            log_static(self.rec, prefix, params)
+            log_static(self.rec, prefix, params, series_styles(series))
 
     def log_info(self, prefix: str, text: str) -> None:
         """The condition's description (markdown) at `info`."""
@@ -126,23 +127,26 @@ class RerunLogger:
     def log_gait(self, gait: Gait, *, prefix: str = "", steps: int | None = None) -> int:
         """A gait: its description, the controller's (or solver's) convergence, `steps` copies of the steady step.
 
-        Returns the number of steady steps logged (0 when the gait has none).
+        Returns the number of steady steps logged (0 when the gait has none). The model (monopod or biped) is
+        the one of the step's series fields.
         """
-        self._static(prefix, gait.params)
-        self.log_info(prefix, record_markdown(gait_record(gait)))
+        series = gait.step.series if gait.step is not None else None
+        self._static(prefix, gait.params, series)
+        self.log_info(prefix, record_markdown(gait_record(gait), model_label(series)))
         log_history(self.rec, prefix, gait.history)
         if not gait.ok or gait.step is None or gait.step.series is None:
             return 0
         return self.log_steady(SavedStep.from_result(gait.step), gait.params, prefix=prefix, steps=steps)
 
     def log_steady(self, record: SavedStep, params: TSLIPParams, *, prefix: str = "", steps: int | None = None) -> int:
-        """`steps` copies of a periodic step, each shifted by one stride and one step time; returns the count."""
+        """`steps` copies of a periodic step, each shifted by one stride and one step time (and with the legs
+        exchanged, `legs.turned`); returns the count."""
         n = self.steps if steps is None else int(steps)
         s = record.series
         stride = float(s["x"][-1] - s["x"][0])
         period = float(s["t"][-1] - s["t"][0])
         for k in range(n):
-            self.log_step(record, params, k, t_offset=k * period, x_offset=k * stride, prefix=prefix)
+            self.log_step(turned(record, k), params, k, t_offset=k * period, x_offset=k * stride, prefix=prefix)
         return n
 
     def log_step(
@@ -156,10 +160,10 @@ class RerunLogger:
         prefix: str = "",
     ) -> int:
         """One recorded step at the logger's decimation; returns the number of samples logged."""
-        self._static(prefix, params)
-        rows = decimated_rows(record.series, self.decimation)
+        self._static(prefix, params, record.series)
+        rows = logged_rows(record.series, self.decimation)
         batch = Batch(self.rec, prefix, record.series["t"], t_offset, step_index)
-        send_rows(batch, Rows(record.series, rows, rows, params, record.vp, x_offset))
+        send_step(batch, record.series, rows, rows, params, record.vp, x_offset)
         return int(rows.size)
 
     # --- live -----------------------------------------------------------------------------------------------
@@ -168,8 +172,10 @@ class RerunLogger:
 
         Reads only `row`, `sim.params` and the VP of `sim.law`. Logs every `decimation`-th sample of a step and every
         event sample, sent in batches of LIVE_BATCH rows and at each event; a step ends at its apex. Times are
-        the simulation's own clock (`sim.time`).
+        the simulation's own clock (`sim.time`). The monopod only: a model with several legs raises ValueError.
         """
+        if sim.variant.n_legs != 1:
+            raise ValueError(f"live logging draws the monopod; log the {sim.variant.name}'s recorded steps (log_step)")
         live = self._live
         i_st, i_vy = _FIELD["stance"], _FIELD["vy"]
         prev = live.samples[-1] if live.samples else None

@@ -11,12 +11,14 @@ import numpy as np
 import rerun as rr
 
 
-def record_markdown(rec: Mapping[str, Any]) -> str:
-    """A gait's JSON record (analysis.records.gait_record) as the markdown of the `info` panel."""
+def record_markdown(rec: Mapping[str, Any], model: str = "") -> str:
+    """A gait's JSON record (analysis.records.gait_record) as the markdown of the `info` panel (`model`: the model
+    when not the monopod, `legs.model_label`)."""
     p = rec.get("params", {})
     lines = [
         f"# {p.get('speed', '?')} m/s, r_VP {p.get('r_vp', '?')} m, lean {p.get('lean_deg', '?')} deg forward",
         "",
+        *([f"model **{model}**", ""] if model else []),
         f"status **{rec.get('status')}**"
         + (f" ({rec['reason']})" if rec.get("reason") else "")
         + f", method {rec.get('method')}",
