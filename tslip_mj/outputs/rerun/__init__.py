@@ -76,7 +76,7 @@ where the model holds it, so its foot jumps to the touch-down angle at the secti
 | entity path | archetype | content |
 |---|---|---|
 | `world/legs/<leg>` | LineStrips3D | leg hip -> foot, in the leg's colour (thicker in stance) |
-| `world/legs/<leg>/foot` | Points3D | the leg's foot |
+| `world/legs/<leg>/foot` | Points3D | the leg's foot, in its colour |
 | `world/grf/<leg>/total` | Arrows3D | the leg's GRF at its foot (its stance only), in the leg's colour |
 | `world/grf/<leg>/spring`, `.../damper`, `.../hip` | Arrows3D | its parts (grf_parts of the leg) |
 | `world/grf/<leg>/constraint` | Arrows3D | the leg's GRF measured by MuJoCo's foot constraint |

@@ -189,14 +189,17 @@ def send_leg(
     colour: Colour = LEG,
     radius: float = 0.006,
     swing_radius: float | None = None,
+    foot_colour: Colour | None = None,
 ) -> None:
-    """The leg hip -> foot and the foot of r's leg (`swing_radius`: the leg's width off the ground, else `radius`)."""
+    """The leg hip -> foot and the foot of r's leg (`swing_radius`: the leg's width off the ground, else `radius`;
+    `foot_colour`: None leaves the foot the viewer's colour)."""
     idx, n = r.idx, r.idx.size
     hx, hy = r.hip
     legs = np.stack([_xyz(hx[idx] + r.x_offset, hy[idx]), r.feet(idx)], axis=1)
     radii = np.full(n, radius) if swing_radius is None else np.where(r.stance[idx], radius, swing_radius)
     b.send(leg, idx, rr.LineStrips3D.columns(strips=legs, colors=_tile(colour, n), radii=radii))
-    b.send(foot, idx, rr.Points3D.columns(positions=r.feet(idx), radii=np.full(n, 0.03)))
+    colours = {} if foot_colour is None else {"colors": _tile(foot_colour, n)}
+    b.send(foot, idx, rr.Points3D.columns(positions=r.feet(idx), radii=np.full(n, 0.03), **colours))
 
 
 def send_vp_target(b: Batch, r: Rows) -> None:

@@ -220,7 +220,7 @@ def send_legs_rows(b: Batch, r: LegsRows) -> None:
     send_vp_target(b, r.trunk)
     for label, leg in r.each.items():
         colour = LEG_COLOURS.get(label, LEG)
-        send_leg(b, leg, f"world/legs/{label}", f"world/legs/{label}/foot", colour, 0.008, 0.004)
+        send_leg(b, leg, f"world/legs/{label}", f"world/legs/{label}/foot", colour, 0.008, 0.004, colour)
         send_grf(b, leg, f"world/grf/{label}", colour)
         send_hip_frame(b, leg, f"hip_frame/legs/{label}", colour, vp_target=False)
         send_grf_lines(b, leg, f"hip_frame/legs/{label}/grf_lines")
