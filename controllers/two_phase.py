@@ -16,6 +16,11 @@ k_w*(theta_dot_i - theta_dot_i-1) (apex pitch rates of the last two apexes; zero
 Raibert law (gains `raibert2`) still chooses the touch-down angle. It ends (CONVERGED) when the step-to-step
 change of (y, xdot, theta, theta_dot, theta_td, theta_vp) has been below `settle_tol` for `settle_steps` steps.
 
+Start-up limits on the touch-down angle (both phases): it changes by at most `td_rate_max` per step (the
+extended law's difference terms react to the first step's arbitrary change from a start off the gait), and it is
+never so steep that the foot is less than `clearance` above the ground at the apex (`leg_l0`, `leg_r_hc`: the leg
+the controller runs). Near an orbit neither acts; `limited_steps` counts the steps at which one did.
+
 Pure: no MuJoCo; all persistent state is in `TwoPhaseController` (reset() restores the start). It is a
 `controllers.protocol.StepController`: `on_apex(apex, report)` once per step returns the next step's command.
 `at_orbit` starts it in the loop a gait runs in (the robustness tests and the decay checks disturb that loop).
@@ -36,6 +41,14 @@ from .supervisor import ControlPhase
 from .validation import check_range
 from .virtual_point import VirtualPoint
 from .vp_adaptation import vp_angle_update
+
+TD_RATE_MAX = math.radians(3.0)  # rad: the touch-down angle changes by at most this from one step to the next
+TD_CLEARANCE = 0.01  # m: the touch-down angle keeps the foot this far above the ground at the apex
+
+SWITCH_RULES = ("settle", "orbit")
+"""How a phase-1 stage ends: "settle", the step-to-step change of the apex state and touch-down angle below the
+stage's tolerance for `switch_steps` steps (the paper's rule: no orbit needed); "orbit", the distance to the
+stage's pre-solved periodic orbit below it."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +81,11 @@ class TwoPhaseParams:
     settle_steps: int = 3
     max_steps_stage: int = 1000  # per phase-1 stage
     max_steps_adapt: int = 1500
+    # The start-up limits of the touch-down angle (module docstring); None turns one off
+    td_rate_max: float | None = TD_RATE_MAX  # rad per step
+    leg_l0: float | None = None  # m: the leg's rest length (with leg_r_hc: the clearance limit)
+    leg_r_hc: float = 0.1  # m: hip below the CoM
+    clearance: float = TD_CLEARANCE  # m: the foot at least this far above the ground at the apex
 
     def __post_init__(self) -> None:
         check_speed(self.speed)
@@ -83,6 +101,10 @@ class TwoPhaseParams:
         check_range("max_steps_adapt", self.max_steps_adapt, 0, 100_000)
         if not self.stages:
             raise ValueError("stages must hold at least one Phase1Stage")
+        if self.td_rate_max is not None:
+            check_range("td_rate_max", self.td_rate_max, 0.0, math.pi / 2, "rad", low_open=True)
+        if self.leg_l0 is not None:
+            check_range("leg_l0", self.leg_l0, 0.0, 10.0, "m", low_open=True)
 
     @property
     def variant(self) -> str:
@@ -92,6 +114,11 @@ class TwoPhaseParams:
         return v + ("+ladder" if len(self.stages) > 1 else "")
 
     # read by the gait records (compatibility with PaperControllerParams)
+    @property
+    def switch_rule(self) -> str:
+        """How phase 1's stages end: "orbit" if any stage has a reference orbit, else "settle" (SWITCH_RULES)."""
+        return "orbit" if any(st.ref is not None for st in self.stages) else "settle"
+
     @property
     def steady_raibert(self) -> RaibertGains:
         return self.raibert2
@@ -140,6 +167,7 @@ class TwoPhaseController:
         self.last_apex: ApexState | None = None
         self.last_change = math.inf
         self.switch_distance = math.inf
+        self.limited_steps = 0  # steps at which a start-up limit changed the Raibert law's angle
 
     @property
     def theta_td(self) -> float:
@@ -194,6 +222,23 @@ class TwoPhaseController:
             "switch_distance": self.switch_distance,
         }
 
+    def _limit_touchdown(self, apex: ApexState, td_old: float) -> None:
+        """The start-up limits on the Raibert law's angle: at most td_rate_max from the last one, and steep enough
+        only as far as the foot stays `clearance` above the ground at this apex. Inactive near an orbit; counted
+        in `limited_steps` when they act."""
+        p = self.params
+        td = self.raibert.theta_td
+        new = td
+        if p.td_rate_max is not None:
+            new = min(max(new, td_old - p.td_rate_max), td_old + p.td_rate_max)
+        if p.leg_l0 is not None:
+            room = (apex.y - p.leg_r_hc * math.cos(apex.theta) - p.clearance) / p.leg_l0
+            if 0.0 < room < 1.0:
+                new = min(new, math.asin(room))
+        if new != td:
+            self.raibert.theta_td = new
+            self.limited_steps += 1
+
     def start_adaptation(self) -> None:
         """The hand-over: PID off; the VP angle is set to theta_vp2 (or kept) and the adaptation starts from it."""
         if self.params.theta_vp2 is not None:
@@ -222,6 +267,7 @@ class TwoPhaseController:
         if self.phase is ControlPhase.CONVERGED and p.max_steps_adapt == 0:
             gains = p.stages[-1].raibert  # a run that ended in phase 1 (r_vp = 0) keeps its phase-1 law
         self.raibert.update(apex, p.speed, gains)
+        self._limit_touchdown(apex, td_old)
         self.last_apex = apex
         if prev is None:  # the start apex: no step yet
             return self.command()

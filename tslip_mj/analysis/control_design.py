@@ -67,6 +67,7 @@ DESIGN_TIMESTEP = 1e-3  # s: orbits and Jacobians for the gain design are comput
 PHASE1_TOL = 1e-10  # max-norm residual of a VP + PID stage's orbit
 PHASE1_ACCEPT = 1e-7  # a stage orbit whose Newton run ends above PHASE1_TOL but below this is still used
 VARIANTS = ("paper", "paper+dw", "paper+ladder", "paper+dw+ladder")
+VARIANTS += tuple(v + "+startup" for v in VARIANTS)  # "+startup": a start-up limit acted on the touch-down angle
 
 
 class Phase1Map:
@@ -388,6 +389,19 @@ def start_state(params: TSLIPParams, speed: float, theta_des: float) -> tuple[Ap
     td = start_touchdown_angle(speed, theta_des)
     y = params.l0 * math.sin(td) + params.r_hc * math.cos(theta_des) + START_CLEARANCE
     return ApexState(y=y, x_dot=speed, theta=theta_des, theta_dot=0.0), td
+
+
+def start_touchdown(params: TSLIPParams, speed: float, theta_des: float, apex: ApexState) -> float:
+    """The first touch-down angle from any start apex (the start-up rule): the documented angle
+    (`start_touchdown_angle`), made steeper or flatter only as far as needed for the foot to be START_CLEARANCE
+    above the ground at the start (a low start flattens the leg, so that the first touch-down comes after the
+    apex). ValueError if even a horizontal leg does not clear the ground."""
+    td = start_touchdown_angle(speed, theta_des)
+    hip_y = apex.y - params.r_hc * math.cos(apex.theta)
+    room = (hip_y - START_CLEARANCE) / params.l0
+    if room <= 0.0:
+        raise ValueError(f"start apex height {apex.y:.3f} m: the hip is {hip_y:.3f} m high, no leg clears the ground")
+    return td if math.sin(td) <= room + 1e-12 else math.asin(min(room, 1.0))  # (the documented start: its own)
 
 
 def phase1_vp_angle(r_vp: float, theta_des: float) -> float:

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers.pid import PIDGains
-from ..controllers.two_phase import Phase1Stage, TwoPhaseParams
+from ..controllers.two_phase import SWITCH_RULES, Phase1Stage, TwoPhaseParams
+from ..controllers.validation import check_choice
 from ..core.params import SimConfig, TSLIPParams
 from . import control_design as cd
 from .gait import Gait
@@ -94,9 +95,11 @@ def ladder_orbits(
     config: SimConfig | None,
     ladder: tuple[PIDGains, ...] = cd.PID_LADDER,
     section: Section | None = None,
+    target: Gait | None = None,
 ) -> tuple[list[tuple[PIDGains, cd.Phase1Orbit]], list[tuple[PIDGains, str]]]:
     """Phase 1's periodic orbits along the PID ladder, stiff to soft (each Newton solve starts from the previous
-    orbit, else from the documented start). Returns (found, missing with the reason)."""
+    orbit, else from the documented start, else from the `target` orbit's apex and touch-down angle). Returns
+    (found, missing with the reason)."""
     start = cd.start_state(params, speed, theta_des)
     vp1 = cd.phase1_vp_angle(r_vp, theta_des)
     guess = start
@@ -105,6 +108,9 @@ def ladder_orbits(
         orb = cd.solve_phase1_orbit(params, speed, r_vp, theta_des, pid, vp1, guess, config, section=section)
         if not orb.ok and guess is not start:
             orb = cd.solve_phase1_orbit(params, speed, r_vp, theta_des, pid, vp1, start, config, section=section)
+        if not orb.ok and target is not None and target.ok:
+            near = (target.apex, target.theta_td)
+            orb = cd.solve_phase1_orbit(params, speed, r_vp, theta_des, pid, vp1, near, config, section=section)
         if not orb.ok:
             missing.append((pid, orb.reason))
             continue
@@ -159,9 +165,20 @@ def design_phase1(
     return out
 
 
+DEFAULT_SWITCH_RULE = "settle"  # the paper's: phase 1 ends when the gait has settled (no pre-solved orbit needed)
+SETTLE_SWITCH_TOL = 1e-5
+"""The "settle" switch rule's tolerance on the step-to-step change (m, m/s, rad, rad/s): with phase 1 contracting
+by rho per step the distance to its orbit is about change / (1 - rho), so 1e-5 puts the hand-over within ~1e-3 of
+the orbit for rho up to 0.99, like the "orbit" rule's 1e-3."""
+
+
 def two_phase_params(speed, r_vp, theta_des, p1: Phase1Design, p2: Phase2Design, **kw) -> TwoPhaseParams:
     """The controller's parameters from the two phases' designs (keyword arguments: TwoPhaseParams' settings)."""
-    stages = [Phase1Stage(st.pid, st.raibert, tuple(float(x) for x in st.orbit.z[:5])) for st in p1.stages]
+    rule = check_choice("switch_rule", kw.pop("switch_rule", DEFAULT_SWITCH_RULE), SWITCH_RULES)
+    if rule == "settle":  # the paper's rule: the stage ends when the gait has settled
+        stages = [Phase1Stage(st.pid, st.raibert, None, SETTLE_SWITCH_TOL) for st in p1.stages]
+    else:
+        stages = [Phase1Stage(st.pid, st.raibert, tuple(float(x) for x in st.orbit.z[:5])) for st in p1.stages]
     if kw.get("max_steps_adapt", 1) == 0:  # the run ends with phase 1: its last stage settles like phase 2 would
         last = stages[-1]
         stages[-1] = Phase1Stage(last.pid, last.raibert, None, kw.get("settle_tol", 1e-9))
@@ -246,6 +263,8 @@ class ControllerDesign:
                 kw = dict(self.controller_kw)
                 if self.r_vp == 0.0:
                     kw |= NO_ADAPTATION_AT_THE_COM
+                kw.setdefault("leg_l0", self.params.l0)
+                kw.setdefault("leg_r_hc", self.params.r_hc)
                 tp = two_phase_params(self.speed, self.r_vp, self.theta_des, p1, p2, **kw)
             key = (tuple((st.pid.kp, st.pid.kd) for st in p1.stages), variant)
             seen = {
@@ -286,7 +305,7 @@ def design_controller(
     same = dcfg == (config or SimConfig())
     dorbit = orbit if same else solve_orbit(params, speed, r_vp, theta_des, dcfg, section=section)
     out.design_orbit = dorbit if dorbit.ok and dorbit.jacobian is not None else orbit
-    out.ladder = ladder_orbits(params, speed, r_vp, theta_des, dcfg, section=section)
+    out.ladder = ladder_orbits(params, speed, r_vp, theta_des, dcfg, section=section, target=out.design_orbit)
     if not out.ladder[0]:
         out.failure = "no phase-1 (VP + PID) orbit for any PID of the ladder: " + "; ".join(
             f"{pid.kp:g}/{pid.kd:g}: {why}" for pid, why in out.ladder[1]

@@ -48,6 +48,7 @@ class Gait:
     jacobian: np.ndarray | None = None  # d(y', xdot', theta', theta_dot', mean theta)/d(state, theta_td, theta_vp)
     history: list[dict[str, float]] = field(default_factory=list)
     section: Section = field(default_factory=Section)  # the model and gait (the monopod's running by default)
+    procedure: dict | None = None  # method "controller" by the designed procedure: what ran and what it knew
 
     @property
     def ok(self) -> bool:
@@ -62,11 +63,14 @@ WALK_TOUCHDOWN_DEG = 69.0  # deg: the angle of attack of spring-mass walking (Ge
 WALK_COMPRESSION = 0.02  # of l0: the stance leg's compression at the vertical leg orientation in those gaits
 
 
-def initial_guess(speed: float, theta_des: float, section=None) -> tuple[ApexState, float]:
-    """A start for either method: for running the apex height and touch-down angle interpolated over speed; for
+def initial_guess(speed: float, theta_des: float, section=None, params=None) -> tuple[ApexState, float]:
+    """A start for either method, scaled with the leg (`params`; Table I by default): for running the touch-down
+    angle interpolated over the Froude-equivalent speed v / sqrt(l0 / 1 m) and the apex 0.96 l0 + r_HC high; for
     walking (`section.walking`) the section state with the stance leg vertical and slightly compressed."""
+    l0, r_hc = (params.l0, params.r_hc) if params is not None else (1.0, 0.1)
     if section is not None and section.walking:
-        y = 1.0 - WALK_COMPRESSION + 0.1 * math.cos(theta_des)
+        y = l0 * (1.0 - WALK_COMPRESSION) + r_hc * math.cos(theta_des)
         return ApexState(y=y, x_dot=speed, theta=theta_des, theta_dot=0.0), math.radians(WALK_TOUCHDOWN_DEG)
-    theta_td = math.radians(np.interp(speed, [3.0, 4.0, 7.0, 10.0], [70.0, 68.5, 65.0, 62.0]))
-    return ApexState(y=1.06, x_dot=speed, theta=theta_des, theta_dot=0.0), theta_td
+    v_eq = speed / math.sqrt(l0)  # the same Froude number v^2 / (g l0) on a 1 m leg
+    theta_td = math.radians(np.interp(v_eq, [3.0, 4.0, 7.0, 10.0], [70.0, 68.5, 65.0, 62.0]))
+    return ApexState(y=0.96 * l0 + r_hc, x_dot=speed, theta=theta_des, theta_dot=0.0), theta_td

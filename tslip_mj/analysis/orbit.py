@@ -143,13 +143,80 @@ def solve_orbit(
     equations.
     """
     sec = section or Section()
+    if guess is None:
+        a0, td0 = initial_guess(speed, theta_des, sec, params)
+        gait = _solve(params, speed, r_vp, theta_des, config, (a0, td0, 0.0), controller, tol, max_iter, sec)
+        if gait.ok or sec.walking:
+            return gait
+        return continued_orbit(params, speed, r_vp, theta_des, config, controller, tol, max_iter, sec, gait)
+    return _solve(params, speed, r_vp, theta_des, config, guess, controller, tol, max_iter, sec)
+
+
+CONTINUATION_MIN_STEP = 1.0 / 64  # the smallest step of the continuation parameter s in [0, 1]
+CONTINUATION_MAX_SOLVES = 24
+
+
+def continued_orbit(
+    params: TSLIPParams,
+    speed: float,
+    r_vp: float,
+    theta_des: float,
+    config: SimConfig | None,
+    controller: PaperControllerParams | None,
+    tol: float,
+    max_iter: int,
+    section: Section,
+    direct: Gait,
+) -> Gait:
+    """The orbit continued from the paper's condition nearest to it: Table I's morphology, the paper's lean and
+    r_VP = 0 at this speed, damping law and c (s = 0), moved to this condition (s = 1) along a straight line in
+    (m, J, k, l0, r_HC, theta_des, r_VP), each orbit warm-starting the next; the step in s grows after a solve and
+    halves after a failure. Used when the direct solve from `initial_guess` fails (`direct`, returned if the
+    continuation fails too). The gait's reason says that it was continued, and in how many solves."""
+    base = TSLIPParams().replace(c=params.c, damping=params.damping, g=params.g)
+    names = ("m", "J", "k", "l0", "r_hc")
+    if all(getattr(base, n) == getattr(params, n) for n in names) and theta_des == DEFAULT_THETA_DES and r_vp == 0:
+        return direct  # the start is the condition itself: nothing to continue from
+
+    def at(s: float):
+        p = base.replace(**{n: getattr(base, n) + s * (getattr(params, n) - getattr(base, n)) for n in names})
+        return (p if s < 1.0 else params), DEFAULT_THETA_DES + s * (theta_des - DEFAULT_THETA_DES), s * r_vp
+
+    p0, th0, _ = at(0.0)
+    g = solve_orbit(p0, speed, 0.0, th0, config, section=section, tol=tol, max_iter=max_iter)
+    solves, evaluations = 1, g.map_evaluations
+    if not g.ok:
+        return direct
+    s, ds = 0.0, 0.25
+    while s < 1.0 and solves < CONTINUATION_MAX_SOLVES:
+        s1 = min(1.0, s + ds)
+        p1, th1, r1 = at(s1)
+        vp = g.theta_vp if g.r_vp != 0.0 else (-th1 if r1 > 0 else 0.0)
+        ctrl = controller if s1 == 1.0 else None
+        g1 = _solve(p1, speed, r1, th1, config, (g.apex, g.theta_td, vp), ctrl, tol, max_iter, section)
+        solves += 1
+        evaluations += g1.map_evaluations
+        if g1.ok:
+            s, g, ds = s1, g1, min(2 * ds, 0.5)
+        elif ds / 2 < CONTINUATION_MIN_STEP:
+            break
+        else:
+            ds /= 2
+    if s < 1.0:
+        direct.reason += f"; continued from Table I to s = {s:.3g} of 1 in {solves} solves, then stalled"
+        return direct
+    g.map_evaluations = evaluations + direct.map_evaluations
+    note = f"continued from Table I (m, J, k, l0, r_HC, lean 10 deg, r_VP 0) in {solves} solves"
+    g.reason = f"{g.reason}; {note}" if g.reason else note
+    return g
+
+
+def _solve(params, speed, r_vp, theta_des, config, guess, controller, tol, max_iter, sec) -> Gait:
+    """Newton from `guess` (the body of `solve_orbit`)."""
     auto = controller is None
     ctrl = controller or PaperControllerParams(speed=speed, r_vp=r_vp, theta_des=theta_des)
     gait = Gait(Status.NOT_CONVERGED, "", params, speed, r_vp, theta_des, "orbit", section=sec)
     pmap = ReturnMap(params, r_vp, config, section=sec)
-    if guess is None:
-        a0, td0 = initial_guess(speed, theta_des, sec)
-        guess = (a0, td0, 0.0)
     a0, td0, vp0 = guess
     z = np.array([a0.y, speed, a0.theta, a0.theta_dot, td0, vp0] + ([a0.y_dot] if sec.walking else []))
     walk = sec.walking

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers.limits import DEFAULT_THETA_DES
+from ..controllers.state import ApexState
 from ..controllers.supervisor import ControlPhase
 from ..controllers.two_phase import TwoPhaseController, TwoPhaseParams
 from ..core.params import SimConfig, TSLIPParams
@@ -51,6 +52,8 @@ class ProcedureResult:
 
     @property
     def variant(self) -> str:
+        if self.gait.controller_variant:
+            return self.gait.controller_variant
         if self.params is not None:
             return self.params.variant
         return self.phase2.variant if self.phase2 is not None else "none"
@@ -68,22 +71,32 @@ def run_paper_procedure(
     ladder_mode: str = "auto",
     on_step=None,
     section: Section | None = None,
+    start: ApexState | tuple[ApexState, float] | None = None,
+    design: ControllerDesign | None = None,
     **controller_kw,
 ) -> ProcedureResult:
     """Design the controller for this condition (`design.design_controller`) and run its attempts from the
-    documented start through the one loop (`tslip_mj.analysis.loop`); the first that converges is the result."""
+    documented start (or `start`: an apex state, optionally with the first touch-down angle; without one, the
+    start-up rule `control_design.start_touchdown` chooses it) through the one loop (`tslip_mj.analysis.loop`);
+    the first that converges is the result. A `design` made before (for this condition) is run as it is, e.g.
+    from many starts."""
     t0 = time.perf_counter()
     gait = Gait(Status.NOT_CONVERGED, "", params, speed, r_vp, theta_des, "controller", section=section or Section())
     section = section or Section()
-    design = design_controller(
-        params, speed, r_vp, theta_des, config, variant, orbit, ladder_mode, section, **controller_kw
-    )
+    if design is None:
+        design = design_controller(
+            params, speed, r_vp, theta_des, config, variant, orbit, ladder_mode, section, **controller_kw
+        )
     out = ProcedureResult(gait, design.orbit, design=design)
     if design.failure:
         gait.status = design.orbit.status if not design.orbit.ok else Status.NOT_CONVERGED
         gait.reason = design.failure
+        gait.procedure = describe(out, None)
         return out
-    start = cd.start_state(params, speed, theta_des)
+    if start is None:
+        start = cd.start_state(params, speed, theta_des)
+    elif isinstance(start, ApexState):
+        start = (start, cd.start_touchdown(params, speed, theta_des, start))
     out.seconds["design"] = time.perf_counter() - t0
     out.seconds["run"] = 0.0
     for k in range(len(design.plan)):
@@ -112,11 +125,18 @@ def run_paper_procedure(
         counts = stage_counts(run, len(tp.stages))
         status = Status.OK if run.outcome == "done" else run.status
         out.attempts.append(
-            {"variant": tp.variant, "mode": att.mode, "status": status, "reason": run.reason, "steps": counts}
+            {
+                "variant": tp.variant,
+                "mode": att.mode,
+                "status": status,
+                "reason": run.reason,
+                "steps": counts,
+                "startup_limited_steps": run.controller.limited_steps,
+            }
         )
         out.phase1, out.phase2, out.params, out.steps = att.phase1, att.phase2, tp, counts
         gait.controller = tp
-        gait.controller_variant = tp.variant
+        gait.controller_variant = tp.variant + ("+startup" if run.controller.limited_steps else "")
         gait.history = run.history
         gait.controller_steps = sum(counts)
         if status != Status.OK:
@@ -134,7 +154,57 @@ def run_paper_procedure(
         }
         break
     out.seconds["total"] = time.perf_counter() - t0
+    gait.procedure = describe(out, start)
     return out
+
+
+DESIGN_INPUTS = (
+    "the condition's periodic orbit (Newton on the return map) and its Jacobian",
+    "phase 1's periodic orbits along the PID ladder and their Jacobians",
+    "gains minimising the linearised closed loop's transient cost (discrete Lyapunov trace) in stated boxes",
+    "the hand-over VP angle minimising the predicted transient of phase 2",
+)
+
+
+def describe(res: ProcedureResult, start) -> dict:
+    """What reached the gait (or tried to), said exactly: the structure that ran, what the design knew before the
+    run, the switch rule, every attempt in order and whether the result is the first attempt's."""
+    tp = res.params
+    ran = [a for a in res.attempts if a.get("steps")]
+    first_ok = bool(res.attempts) and res.attempts[0]["status"] == Status.OK
+    a, td = start if start is not None else (None, None)
+    rule = tp.switch_rule if tp is not None else None
+    stages = len(tp.stages) if tp is not None else 0
+    structure = (
+        f"phase 1: VP + PID with the extended Raibert law in {stages} PID stage(s), each ending by the "
+        + ("step-to-step change (settled)" if rule == "settle" else "distance to the stage's pre-solved orbit")
+        + "; then PID off and Eq. 7"
+        + (" + k_w * (change of the apex pitch rate)" if tp is not None and tp.k_w != 0.0 else "")
+        + " with the Raibert law"
+        if tp is not None and tp.max_steps_adapt > 0
+        else f"phase 1 only: VP + PID with the extended Raibert law in {stages} PID stage(s), settled"
+    )
+    return {
+        "structure": structure if tp is not None else "none (no controller could be designed)",
+        "variant": res.variant,
+        "switch_rule": rule,
+        "design_inputs": list(DESIGN_INPUTS),
+        "start": None
+        if a is None
+        else {
+            "y_m": float(a.y),
+            "x_dot_m_s": float(a.x_dot),
+            "theta_deg": math.degrees(a.theta),
+            "theta_dot_deg_s": math.degrees(a.theta_dot),
+            "theta_td_deg": math.degrees(td),
+        },
+        "attempts": [
+            {k: (str(v) if k == "status" else v) for k, v in att.items()} | {"index": i}
+            for i, att in enumerate(res.attempts)
+        ],
+        "first_attempt": first_ok,
+        "attempts_run": len(ran),
+    }
 
 
 def stage_counts(run: Run, n_stages: int) -> list[int]:

@@ -81,6 +81,8 @@ def gait_record(gait: Gait) -> dict:
         "residual": _num(gait.residual),
         "metrics": {k: _num(gait.metrics[k]) if k in gait.metrics else None for k in METRIC_KEYS + EXTRA_KEYS},
     }
+    if gait.procedure is not None:
+        rec["procedure"] = gait.procedure
     if gait.section.model != "monopod":
         _biped_fields(rec, gait)
     return rec

@@ -3,14 +3,16 @@
 Designs and runs the paper's controller (`tslip run --method controller`), then the basin of kicked apexes (Sobol
 points around the orbit: apex height, speed, pitch, pitch rate), a pitch x pitch-rate slice of it, and the largest
 ground step down and up after which the controller returns to the orbit (1 cm scan, then bisection to 1 mm); see
-`tslip_mj.analysis.robust`. Exit 0: measured; 1: the condition has no gait (or the controller does not reach it);
-2: bad input.
+`tslip_mj.analysis.robust`. With `--starts N`, instead: the start basin, from how many of N starts in a box around
+the documented start the designed procedure reaches the gait (`tslip_mj.analysis.start_basin`). Exit 0: measured;
+1: the condition has no gait (or the controller does not reach it); 2: bad input.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from .common import bounded_int, out_folder
@@ -33,6 +35,13 @@ def add_parser(sub) -> None:
         default=None,
         help="kicked apexes of the pitch x pitch-rate slice (default: as --trials; 0: none)",
     )
+    p.add_argument(
+        "--starts",
+        type=bounded_int("--starts", 1, MAX_TRIALS),
+        default=None,
+        help="instead of the kicks: N starts of the procedure from the box around the documented start "
+        "(+-5 cm apex height, +-20 %% speed, +-10 deg pitch, +-60 deg/s pitch rate)",
+    )
     p.add_argument("--seed", type=bounded_int("--seed", 0, 2**32 - 1), default=0, help="Sobol scrambling seed")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", default=None, help="folder for robust.json (every trial) and the figure robust.png/pdf")
@@ -46,6 +55,8 @@ def main(args: argparse.Namespace) -> int:
     from ..study.tasks import robust_record
 
     params, theta_des = condition_params(args)
+    if args.starts is not None:
+        return starts_main(args, params, theta_des)
     out = out_folder("--out", args.out, files=FILES)  # checked before the work: a bad path must not lose the result
     slice_trials = args.trials if args.slice_trials is None else args.slice_trials
     logger = logger_from_args(args, prefixes=robust_prefixes()) if rerun_wanted(args) else None
@@ -76,6 +87,50 @@ def main(args: argparse.Namespace) -> int:
         if logger is not None:
             logger.close()  # with --rerun-serve: serves after the result is printed
     return 0 if loop is not None else 1
+
+
+START_FILES = ("start_basin.json",)
+
+
+def starts_main(args: argparse.Namespace, params, theta_des: float) -> int:
+    """`tslip robust --starts N`: the start basin of the designed procedure at one condition."""
+    from .. import fileio
+    from ..analysis.design import design_controller
+    from ..analysis.start_basin import start_basin, summary_line
+
+    out = out_folder("--out", args.out, files=START_FILES)
+    print("tslip robust: designing the controller", file=sys.stderr)
+    design = design_controller(params, args.speed, args.r_vp, theta_des)
+    print(f"tslip robust: running {args.starts} starts", file=sys.stderr)
+    basin = start_basin(params, args.speed, args.r_vp, theta_des, n=args.starts, seed=args.seed, design=design)
+    summary = {
+        "speed": args.speed,
+        "r_vp": args.r_vp,
+        "c": params.c,
+        "damping": args.damping,
+        "lean_deg": math.degrees(-theta_des),
+        "design_failure": design.failure,
+        "start_basin": basin,
+    }
+    if out is not None:
+        fileio.write_json(out / START_FILES[0], summary)
+    if rerun_wanted(args):
+        from ..outputs.rerun.robust import log_start_trials
+
+        logger = logger_from_args(args, prefixes=("",))
+        try:
+            log_start_trials(logger, basin["trials"])
+        finally:
+            logger.close()
+    if args.json:
+        print(json.dumps(summary, indent=2), flush=True)
+    else:
+        head = f"speed {args.speed:g} m/s, r_vp {args.r_vp:+g} m"
+        tail = f" (no controller: {design.failure})" if design.failure else ""
+        print(f"{head}: {summary_line(basin)}{tail}", flush=True)
+        counts = ", ".join(f"{n} {k}" for k, n in basin["outcomes"].items())
+        print(f"  outcomes: {counts}", flush=True)
+    return 0 if not design.failure else 1
 
 
 def robust_prefixes() -> tuple[str, ...]:

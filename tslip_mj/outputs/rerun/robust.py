@@ -49,6 +49,28 @@ def log_trials(logger: RerunLogger, trials: list[dict], distances: list[list[flo
     rec.reset_time()
 
 
+def log_start_trials(logger: RerunLogger, trials: list[dict]) -> None:
+    """Each start of a start basin (`analysis.start_basin`), like the basin's trials: its start in the pitch x
+    pitch-rate plane coloured by its outcome, and a text line, at `start_basin/...` on the `trial` timeline."""
+    rec = logger.rec
+    for i, t in enumerate(trials):
+        rec.set_time("trial", sequence=i)
+        outcome = "returned" if t["reached"] else ("fell" if t["status"] == "fell" else "timeout")
+        a = t["start"]
+        rec.log(
+            "start_basin/starts",
+            rr.Points2D([[a["theta_deg"], a["theta_dot_deg_s"]]], colors=[OUTCOME_COLOURS[outcome]], radii=0.4,
+                        labels=[f"{i}"]),
+        )  # fmt: skip
+        text = (
+            f"start {i}: y {a['y_m']:.4f} m, x_dot {a['x_dot_m_s']:.3f} m/s, theta {a['theta_deg']:.2f} deg, "
+            f"theta_dot {a['theta_dot_deg_s']:.1f} deg/s -> {'reached' if t['reached'] else t['status']} after "
+            f"{t['steps']} steps (attempt {t['attempt']}, {t['variant']})" + (f": {t['reason']}" if t["reason"] else "")
+        )
+        rec.log("start_basin/outcome", rr.TextLog(text, level="INFO" if t["reached"] else "WARN"))
+    rec.reset_time()
+
+
 def log_terrain(logger: RerunLogger, prefix: str, terrain: Terrain, x_range: tuple[float, float]) -> None:
     """The ground profile (level steps) at `{prefix}world/ground`, replacing the flat line of the static scene."""
     lo, hi = x_range

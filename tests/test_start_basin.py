@@ -1,0 +1,148 @@
+"""The designed controller from starts off the documented one: the start-up limits on the touch-down angle, the
+start box, the procedure's own account of what ran, and orbits at morphologies away from Table I."""
+
+import math
+
+import pytest
+from tslip_mj.controllers import ApexState, PIDGains, RaibertGains
+from tslip_mj.controllers.protocol import StepReport
+from tslip_mj.controllers.two_phase import Phase1Stage, TwoPhaseController, TwoPhaseParams
+
+from tslip_mj.analysis import control_design as cd
+from tslip_mj.analysis.damping import default_damping
+from tslip_mj.analysis.orbit import ORBIT_TOL, solve_orbit
+from tslip_mj.analysis.start_basin import StartBox, start_basin, start_points
+from tslip_mj.core.params import TSLIPParams
+
+TD = math.radians(-10.0)
+
+
+def _controller(**kw) -> TwoPhaseController:
+    p = TwoPhaseParams(
+        speed=5.0,
+        r_vp=0.4,
+        theta_des=TD,
+        stages=(Phase1Stage(PIDGains(2400, 240), RaibertGains(0.0, -1.0, 0.0), None, 1e-5),),
+        theta_vp1=-TD,
+        k_vp=0.2,
+        raibert2=RaibertGains(0.0, 0.0, 0.0),
+        **kw,
+    )
+    return TwoPhaseController(p, math.radians(60.0))
+
+
+def test_touchdown_angle_changes_at_most_the_rate_limit_per_step():
+    pc = _controller()
+    pc.on_apex(ApexState(1.05, 5.0, TD, 0.0), None)
+    cmd = pc.on_apex(ApexState(1.05, 4.5, TD, 0.0), StepReport(TD))  # the law asks for +0.5 rad
+    assert cmd.theta_td == pytest.approx(math.radians(63.0)) and pc.limited_steps == 1
+    free = _controller(td_rate_max=None)
+    free.on_apex(ApexState(1.05, 5.0, TD, 0.0), None)
+    assert free.on_apex(ApexState(1.05, 4.5, TD, 0.0), StepReport(TD)).theta_td == pytest.approx(
+        math.radians(60.0) + 0.5
+    )
+    assert free.limited_steps == 0
+
+
+def test_touchdown_angle_keeps_the_foot_above_the_ground():
+    pc = _controller(leg_l0=1.0, leg_r_hc=0.1, td_rate_max=None)
+    low = ApexState(0.95, 5.0, TD, 0.0)
+    td = pc.on_apex(low, None).theta_td
+    hip_y = low.y - 0.1 * math.cos(TD)
+    assert hip_y - math.sin(td) == pytest.approx(pc.params.clearance)
+    assert pc.limited_steps == 1
+
+
+def test_start_touchdown_clears_the_ground_from_any_start():
+    p = TSLIPParams(c=default_damping(5.0))
+    a0, td0 = cd.start_state(p, 5.0, TD)
+    assert cd.start_touchdown(p, 5.0, TD, a0) == td0  # the documented start keeps its angle
+    low = a0._replace(y=a0.y - 0.05)
+    td = cd.start_touchdown(p, 5.0, TD, low)
+    assert low.y - p.r_hc * math.cos(TD) - p.l0 * math.sin(td) == pytest.approx(cd.START_CLEARANCE)
+    with pytest.raises(ValueError, match="no leg clears the ground"):
+        cd.start_touchdown(p, 5.0, TD, a0._replace(y=0.1))
+
+
+def test_start_points_fill_the_box_and_repeat_for_a_seed():
+    p = TSLIPParams(c=default_damping(7.0))
+    a0, _ = cd.start_state(p, 7.0, TD)
+    box = StartBox()
+    pts = start_points(p, 7.0, TD, 64, seed=3)
+    assert pts == start_points(p, 7.0, TD, 64, seed=3) and pts != start_points(p, 7.0, TD, 64, seed=4)
+    dy = [a.y - a0.y for a in pts]
+    dv = [a.x_dot / 7.0 - 1.0 for a in pts]
+    assert max(map(abs, dy)) <= box.y and max(dy) > 0.8 * box.y and min(dy) < -0.8 * box.y
+    assert max(map(abs, dv)) <= box.speed_frac and max(dv) > 0.8 * box.speed_frac
+    assert max(abs(math.degrees(a.theta - TD)) for a in pts) <= box.theta_deg
+    assert max(abs(math.degrees(a.theta_dot)) for a in pts) <= box.theta_dot_deg_s
+
+
+@pytest.mark.slow
+def test_starts_across_the_box_reach_the_orbit():
+    """Eight starts of the box at 5 m/s, VP 0.4 m above the CoM: every one reaches the orbit (apex height 1e-5 m,
+    angles 1e-3 deg); the outcomes are reported per start with the variant that ran."""
+    p = TSLIPParams(c=default_damping(5.0))
+    basin = start_basin(p, 5.0, 0.4, TD, n=8, seed=0)
+    bad = [o for o in basin["trials"] if not o["reached"]]
+    assert basin["fraction"] == 1.0, bad
+    assert basin["n"] == 8 and basin["ranges"] == StartBox().ranges() and basin["outcomes"] == {"reached": 8}
+    for o in basin["trials"]:
+        assert o["status"] == "ok" and o["steps"] > 0 and o["variant"] in cd.VARIANTS
+        assert o["orbit_error"]["y_m"] < 1e-5
+
+
+@pytest.mark.parametrize("speed,r_vp,morphology", [(8.0, 0.2, {"k": 14000.0}), (9.0, -0.6, {"m": 100.0, "J": 4.0})])
+def test_orbit_away_from_table_i_is_found_by_continuation(speed, r_vp, morphology):
+    """The start interpolated for Table I does not complete a step at these morphologies; the orbit is
+    continued from Table I and is a periodic orbit of the model itself."""
+    p = TSLIPParams(**morphology).replace(c=default_damping(speed))
+    g = solve_orbit(p, speed, r_vp, TD)
+    assert g.ok and "continued from Table I" in g.reason, g.reason
+    assert g.params == p and g.residual < ORBIT_TOL
+
+
+def test_controller_json_says_what_reached_the_gait(capsys):
+    """`tslip run --method controller --json`: the structure that ran, what its design knew, the switch rule, each
+    attempt in order and whether the first one reached the gait."""
+    import json
+
+    from tslip_mj.cli import main
+
+    assert main(["run", "--speed", "5", "--r-vp", "0", "--method", "controller", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    proc = rec["procedure"]
+    assert rec["status"] == "ok" and proc["variant"] == rec["controller_variant"]
+    assert proc["structure"].startswith("phase 1 only") and proc["switch_rule"] in ("settle", "orbit")
+    assert any("periodic orbit" in s for s in proc["design_inputs"])
+    assert proc["attempts"][0]["index"] == 0 and proc["attempts"][0]["status"] == "ok"
+    assert proc["first_attempt"] is True and proc["attempts_run"] == len(proc["attempts"]) == 1
+    assert proc["start"]["x_dot_m_s"] == 5.0
+
+
+def test_robust_starts_reports_the_start_basin(capsys, tmp_path):
+    """`tslip robust --starts N --json --out DIR --rrd FILE`: the start basin's fraction with its count, each
+    start's outcome, the box, the same JSON saved, and every start logged to Rerun."""
+    import json
+
+    from tslip_mj.cli import main
+
+    rrd = tmp_path / "starts.rrd"
+    args = ["robust", "--speed", "5", "--r-vp", "0", "--starts", "2", "--json", "--out", str(tmp_path / "o")]
+    assert main([*args, "--rrd", str(rrd)]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    b = rec["start_basin"]
+    assert b["n"] == 2 and len(b["trials"]) == 2 and b["ranges"] == StartBox().ranges()
+    assert sum(b["outcomes"].values()) == 2
+    assert b["fraction"] == sum(t["reached"] for t in b["trials"]) / 2
+    assert json.loads((tmp_path / "o" / "start_basin.json").read_text()) == rec
+    assert rrd.stat().st_size > 0
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "many"])
+def test_robust_starts_rejects_a_bad_count(value, capsys):
+    from tslip_mj.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["robust", "--speed", "5", "--r-vp", "0", "--starts", value])
+    assert e.value.code == 2 and "--starts" in capsys.readouterr().err
