@@ -58,6 +58,12 @@ def add_parser(sub) -> None:
         "steps (robustness.csv, robust/; minutes)",
     )
     p.add_argument(
+        "--controller",
+        action="store_true",
+        help="also what reaches each gait: the designed procedure (both switch rules) and pure Eq. 7 from the "
+        "documented start (controller.csv, controller/; minutes)",
+    )
+    p.add_argument(
         "--robust-trials",
         type=bounded_int("--robust-trials", 1, 100_000),
         default=None,
@@ -120,6 +126,7 @@ def study_command(
     reuse_stale: bool = False,
     robust=None,
     figures: bool = True,
+    controller: bool = False,
     progress: bool = True,
 ) -> StudyRun:
     """The sweep (resumable), then the figures side by side in the same workers, then the claims report."""
@@ -131,7 +138,15 @@ def study_command(
     report = None
     try:
         t = time.monotonic()
-        table = run_study(spec, out, executor=executor, reuse_stale=reuse_stale, robust=robust, progress=progress)
+        table = run_study(
+            spec,
+            out,
+            executor=executor,
+            reuse_stale=reuse_stale,
+            robust=robust,
+            progress=progress,
+            controller=controller,
+        )
         timings["sweep"] = time.monotonic() - t
         rows = read_table(table)
         if figures:
@@ -157,6 +172,8 @@ def main(args: argparse.Namespace) -> int:
         raise InputError(str(e)) from None
     if args.out is None:
         args.out = "results/study" if spec.model == "monopod" else f"results/study-{spec.model}-{spec.gait}"
+    if spec.model != "monopod" and args.controller:
+        raise InputError("--controller runs the monopod's designed controller; the biped's study has no --controller")
     if spec.model != "monopod" and args.robust:
         raise InputError("--robust tests the monopod's designed controller; the biped's study has no --robust yet")
     from ..core.status import Status
@@ -170,6 +187,7 @@ def main(args: argparse.Namespace) -> int:
         reuse_stale=args.reuse_stale,
         robust=robust,
         figures=not args.no_figures,
+        controller=args.controller,
     )
     ok = sum(r["status"] == Status.OK for r in run.rows)
     errors = sum(r["status"] == Status.ERROR for r in run.rows)

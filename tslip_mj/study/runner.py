@@ -233,9 +233,11 @@ def run_study(
     extras: bool = True,
     reuse_stale: bool = False,
     robust: RobustOptions | None = None,
+    controller: bool = False,
 ) -> Path:
     """Run (or resume) a study into `out`; return the path of results.csv. With `robust`, then the robustness
-    test of every condition with a gait (robust/<id>.json, robustness.csv), resumable like the rest."""
+    test of every condition with a gait (robust/<id>.json, robustness.csv), resumable like the rest; with
+    `controller`, the controller runs of every condition with a gait (controller/<id>.json, controller.csv)."""
     out = Path(out)
     if str(out) in ("", "."):
         raise ValueError(f"--out {str(out)!r}: give the study's own folder (e.g. results/study)")
@@ -249,7 +251,8 @@ def run_study(
         executor, client = make_executor(workers, scheduler)
     try:
         try:
-            for sub in (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR, robust_table.ROBUST_DIR):
+            subs = (storage.DAMPING_DIR, storage.CONDITIONS_DIR, storage.EXTRAS_DIR, robust_table.ROBUST_DIR)
+            for sub in subs + (("controller",) if controller else ()):
                 (out / sub).mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise ValueError(f"--out {out}: cannot create the folder ({e.strerror})") from None
@@ -265,6 +268,8 @@ def run_study(
             table = _run_locked(spec, out, executor, progress, extras, reuse_stale)
             if robust is not None:
                 _run_robust(spec, out, executor, progress, robust)
+            if controller:
+                _run_controller(spec, out, executor, progress)
             return table
         finally:
             lock.release()
@@ -314,6 +319,47 @@ def _run_robust(spec, out, executor, progress, options: RobustOptions) -> Path:
         if rec is not None:
             recs.append(rec)
     return robust_table.write_robust_table(out / robust_table.ROBUST_TABLE_FILE, recs)
+
+
+def _run_controller(spec, out, executor, progress) -> Path:
+    """The controller runs (`controller_table.RUNS`) of every condition that has a gait, then controller.csv."""
+    from tqdm import tqdm
+
+    from . import controller_table as ct
+
+    key = ct.controller_key(spec.inputs_hash())
+    todo, done = [], []
+    for v, r in spec.conditions:
+        cid = storage.condition_id(v, r)
+        rec = storage.read_result(out, cid, (spec.inputs_hash(),))
+        if rec is None or rec["status"] != Status.OK:
+            continue
+        if ct.read_controller(out, cid, key, on_problem=lambda m: print(f"tslip study: {m}", file=sys.stderr)):
+            done.append(cid)
+        else:
+            todo.append((v, r, rec["params"]["c"]))
+    errors = []
+    bar = tqdm(total=len(todo) + len(done), initial=len(done), desc="controller", unit=" conditions",
+               disable=not progress, file=sys.stderr)  # fmt: skip
+    try:
+        pending = {executor.submit(ct.controller_task, spec, v, r, c, str(out)): (v, r) for v, r, c in todo}
+        for fut in cf.as_completed(pending):
+            v, r = pending[fut]
+            try:
+                fut.result()
+            except Exception as e:  # the others go on; this condition has no controller row
+                errors.append(f"controller runs at {v:g} m/s, r_VP {r:+g} m raised {type(e).__name__}: {e}")
+            bar.update(1)
+    finally:
+        bar.close()
+    for e in errors:
+        print(f"tslip study: {e}", file=sys.stderr)
+    recs = []
+    for v, r in sorted(spec.conditions):
+        rec = ct.read_controller(out, storage.condition_id(v, r), key)
+        if rec is not None:
+            recs.append(rec)
+    return ct.write_controller_table(out / ct.CONTROLLER_TABLE_FILE, recs)
 
 
 def _run_locked(spec, out, executor, progress, extras, reuse_stale) -> Path:
