@@ -36,6 +36,9 @@ def run_bench(
     from .physics import physics_lines
 
     out(physics_lines(rounds, quick=quick))
+    from .biped import biped_lines
+
+    out(biped_lines(rounds))
     if fidelity:
         from .fidelity import error_table, margin_lines
 

@@ -122,14 +122,16 @@ def out_file(name: str, text: str) -> Path:
 
 
 def join_negative_values(argv: list[str]) -> list[str]:
-    """Write `--opt -x` as `--opt=-x` when -x is a number argparse would take for an option (-inf, -1e-3, -nan).
+    """Write `--opt -x` as `--opt=-x` when -x is a number argparse would take for an option (-inf, -1e-3, -nan),
+    or a comma-separated list of numbers that starts with a negative one (`--r-vp -0.2,0,0.2`).
 
     argparse recognises only plain negative numbers ('-1', '-0.5') as values; everything else that starts with a
     dash it reads as an option and then reports the option before it as missing its argument.
     """
     out: list[str] = []
     for tok in argv:
-        if out and out[-1].startswith("--") and "=" not in out[-1] and tok.startswith("-") and _is_float(tok):
+        numbers = tok.startswith("-") and all(_is_float(t) for t in tok.split(","))
+        if out and out[-1].startswith("--") and "=" not in out[-1] and numbers:
             out[-1] = f"{out[-1]}={tok}"
         else:
             out.append(tok)

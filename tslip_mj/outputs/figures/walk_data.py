@@ -94,7 +94,7 @@ def human_excursion_band_deg() -> tuple[float, float]:
     """The human trunk's pitch excursion, peak to peak (deg): the paper's "oscillations of up to ±2–6° in the
     sagittal plane" (Sec. I) is an amplitude about the mean, so the range max θ − min θ that `excursion_deg`
     measures is twice it, 4–12°."""
-    return 2.0 * paper_value("human_excursion_walk_min_deg"), 2.0 * paper_value("human_excursion_walk_max_deg")
+    return 2.0 * paper_value("human_trunk_amplitude_min_deg"), 2.0 * paper_value("human_trunk_amplitude_max_deg")
 
 
 def no_gait(study: StudyData, speed: float | None = None) -> list[dict]:
