@@ -234,10 +234,10 @@ def test_the_robustness_table_is_readable_and_in_metres():
 # --- the study's end --------------------------------------------------------------------------------------------
 def test_the_study_ends_with_the_claims_the_report_and_its_wall_time(tmp_path, monkeypatch, capsys):
     import tslip_mj.outputs.figures as figures
-    import tslip_mj.study.runner as runner
+    import tslip_mj.study.workers as workers
 
     # the tasks in one thread of this process, and one figure of the eight: the test is about how the command ends
-    monkeypatch.setattr(runner, "make_executor", lambda workers=None, scheduler=None: (cf.ThreadPoolExecutor(1), None))
+    monkeypatch.setattr(workers, "start_workers", lambda *args, **kwargs: (cf.ThreadPoolExecutor(1), None))
     monkeypatch.setattr(figures, "FIGURES", (figures.fig_trunk_pitch_over_stride,))
     grid = tmp_path / "g.toml"
     grid.write_text("[grid]\nspeeds = [5.0]\nr_vp = [-0.2, 0.0]\n[sim]\ntimestep = 1e-3\n")
@@ -247,7 +247,8 @@ def test_the_study_ends_with_the_claims_the_report_and_its_wall_time(tmp_path, m
     assert last[0].startswith("17 claims: ") and " PASS, " in last[0] and " PARTLY, " in last[0]
     assert "2 of 2 conditions with a periodic gait" in last[0]
     assert last[1] == f"report: {tmp_path / 's' / 'report.html'}"
-    assert last[2].startswith("tslip study: done in ") and "(sweep " in last[2] and ", figures " in last[2]
+    assert last[2].startswith("tslip study: done in ")
+    assert "(start " in last[2] and ", sweep " in last[2] and ", figures " in last[2] and ", report " in last[2]
     seconds = [float(x.split()[-2]) for x in last[2].split("(")[1].rstrip(")").split(",")]
     assert float(last[2].split()[4]) >= sum(seconds) - 0.05  # the command's own time holds its parts
     assert "figures: 100%" in err.replace("\r", "\n") and "writing the claims report" in err

@@ -51,6 +51,7 @@ def study_lines(large: bool = False, cold: bool = False, workers: int | None = N
         whole = time.perf_counter() - t0
         sweep = run.timings["sweep"]
         out.append(Line(f"tslip study, default grid: the whole command ({n} workers)", whole, "s"))
+        out.append(Line("  its start (workers started, modules imported)", run.timings["start"], "s", whole, "whole"))
         out.append(Line("  its sweep (49 conditions + damping tuning)", sweep, "s", whole, "the whole command"))
         out.append(
             Line("  its figures (drawn side by side in the workers)", run.timings["figures"], "s", sweep, "sweep")

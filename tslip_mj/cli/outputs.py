@@ -56,7 +56,7 @@ def figures_main(args: argparse.Namespace) -> int:
     if n <= 1:
         paths = make_figures(study.root)
     else:
-        from ..study.runner import make_executor, shutdown_executor
+        from ..study.workers import make_executor, shutdown_executor
 
         executor, client = make_executor(n)
         try:

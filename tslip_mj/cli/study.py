@@ -101,22 +101,36 @@ def study_command(
     figures: bool = True,
     progress: bool = True,
 ) -> StudyRun:
-    """The sweep (resumable), then the figures side by side in the same workers, then the claims report."""
-    from ..study.runner import make_executor, run_study, shutdown_executor
+    """The sweep (resumable), then the figures side by side in the same workers, then the claims report.
+
+    `StudyRun.timings` holds the wall time of each part: start (the workers started, the modules imported), sweep,
+    figures, report, and stop (the workers ended)."""
+    t0 = time.monotonic()
+    from ..study.layout import check_out
+    from ..study.workers import shutdown_executor, start_workers
+
+    check_out(out)  # before any worker starts
+
+    # the workers start (and import) while this process imports, when there is sure to be work for them (the
+    # figures); a Dask scheduler is reached before anything is written
+    executor, client = start_workers(workers, scheduler, warm=figures)
+    from ..study.runner import run_study
     from ..study.storage import read_table
 
-    executor, client = make_executor(workers, scheduler)  # a Dask scheduler is reached before anything is written
     timings: dict[str, float] = {}
     report = None
     try:
         t = time.monotonic()
+        timings["start"] = t - t0
         table = run_study(spec, out, executor=executor, reuse_stale=reuse_stale, robust=robust, progress=progress)
         timings["sweep"] = time.monotonic() - t
         rows = read_table(table)
         if figures:
             report = outputs(out, executor, timings, progress)
     finally:
+        t = time.monotonic()
         shutdown_executor(executor, client)
+        timings["stop"] = time.monotonic() - t
     return StudyRun(table, rows, report, timings)
 
 

@@ -16,19 +16,17 @@ them. One study writes to a folder at a time (a lock); the worker processes end 
 from __future__ import annotations
 
 import concurrent.futures as cf
-import ctypes
-import os
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
 from .. import fileio
 from ..core.status import Status
 from . import robust_table, schema, storage
+from .layout import check_out
 from .spec import CODE_KEYS, RobustOptions, StudySpec, provenance
 from .tasks import EXTRAS, EXTRAS_SPEED, chain_task, extras_id, extras_task, robust_key, robust_task, tune_task
+from .workers import make_executor, shutdown_executor
 
 PROGRESS_PERIOD = 1.0  # s between progress refreshes
 
@@ -137,61 +135,6 @@ def _diff(a, b, prefix: str = "") -> list[str]:
     return out
 
 
-def _end_with_parent(parent: int) -> None:
-    """Worker initializer: the worker ends when the study's process ends (also when it is killed)."""
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG: the kernel kills us when the parent dies
-        except (OSError, AttributeError):
-            pass
-
-    def watch() -> None:  # elsewhere (and as a second line): poll the parent
-        while True:
-            if os.getppid() != parent:
-                os._exit(1)
-            time.sleep(1.0)
-
-    threading.Thread(target=watch, daemon=True, name="end-with-parent").start()
-    if os.getppid() != parent:  # the parent died before the line above ran
-        os._exit(1)
-
-
-def make_executor(workers: int | None = None, scheduler: str | None = None):
-    """A concurrent.futures executor: local processes, or a Dask cluster's executor; and the Dask client."""
-    if scheduler:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise ValueError("--scheduler needs dask.distributed: pip install 'tslip-mj[dask]'") from None
-        try:
-            client = Client(scheduler, timeout="10s")
-        except (ValueError, TypeError) as e:
-            raise ValueError(
-                f"--scheduler {scheduler!r}: not the address of a Dask scheduler ({e}); give one such as "
-                "tcp://127.0.0.1:8786"
-            ) from None
-        except (OSError, TimeoutError) as e:
-            raise ValueError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({e})") from None
-        return client.get_executor(pure=False), client
-    import multiprocessing as mp
-
-    n = workers or os.cpu_count() or 1
-    pool = cf.ProcessPoolExecutor(
-        max_workers=n, mp_context=mp.get_context("spawn"), initializer=_end_with_parent, initargs=(os.getpid(),)
-    )
-    return pool, None
-
-
-def shutdown_executor(executor: cf.Executor, client) -> None:
-    """Stop a pool this study made: wait for running tasks, drop the queued ones (Dask: close its client)."""
-    if client is not None:  # dask's executor has no cancel_futures
-        executor.shutdown(wait=True)
-        client.close()
-    else:
-        executor.shutdown(wait=True, cancel_futures=True)
-
-
 def missing_record(spec: StudySpec, v: float, r: float) -> dict:
     """The record of a condition that has no result (its task failed): status 'error', never a silent gap."""
     return {
@@ -236,13 +179,7 @@ def run_study(
 ) -> Path:
     """Run (or resume) a study into `out`; return the path of results.csv. With `robust`, then the robustness
     test of every condition with a gait (robust/<id>.json, robustness.csv), resumable like the rest."""
-    out = Path(out)
-    if str(out) in ("", "."):
-        raise ValueError(f"--out {str(out)!r}: give the study's own folder (e.g. results/study)")
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: is a file, not a folder")
-    if out.is_dir() and (out / storage.RESULT_FILE).exists():
-        raise ValueError(f"--out {out}: a `tslip run --out` folder (one condition), not a study folder")
+    out = check_out(out)
     own = executor is None
     client = None
     if own:  # a Dask scheduler is reached before anything is written; local workers start with the first task

@@ -35,15 +35,16 @@ from ..controllers.virtual_point import VirtualPoint
 from ..core.params import TSLIPParams
 from ..core.series import SERIES_FIELDS
 from ..core.status import Status
+from .layout import (  # noqa: F401  (the folder's names, read through this module too)
+    CONDITIONS_DIR,
+    DAMPING_DIR,
+    EXTRAS_DIR,
+    MANIFEST_FILE,
+    RESULT_FILE,
+    SERIES_FILE,
+    TABLE_FILE,
+)
 from .schema import describe, result_problems
-
-MANIFEST_FILE = "study.json"
-TABLE_FILE = "results.csv"
-RESULT_FILE = "result.json"
-SERIES_FILE = "steady_step.npz"
-CONDITIONS_DIR = "conditions"
-EXTRAS_DIR = "extras"
-DAMPING_DIR = "damping"
 
 
 def _exact_decimal(x: float, min_decimals: int) -> tuple[str, int]:

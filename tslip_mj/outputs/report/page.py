@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...study.spec import source_digest
-from ...study.storage import StudyData
+from ...study.storage import MANIFEST_FILE, StudyData, read_json
 from ..figures.robust_figures import robustness_rows
 from .claim import Claim, verdict_counts
 from .render import claims_table, excursion_section, locally_stable, md_table, stability_section
@@ -71,6 +71,9 @@ def condition_table(rows: list[dict]) -> list[str]:
 def results_page(study: StudyData, rows: list[dict], claims: list[Claim], command: str) -> str:
     """The page (Markdown): provenance, claims, per-condition numbers, readings, robustness."""
     prov = next(iter(with_gait(rows)), rows[0])
+    manifest = read_json(study.root / MANIFEST_FILE) or {}
+    digest = (manifest.get("inputs") or {}).get("code_digest", "unknown")
+    now = "" if digest == source_digest() else f" (the code making this page has sources {source_digest()})"
     stable, _ = locally_stable(rows)
     n = verdict_counts(claims)
     robust = robustness_rows(study)
@@ -81,7 +84,7 @@ def results_page(study: StudyData, rows: list[dict], claims: list[Claim], comman
             "<!-- Generated from a study folder; do not edit by hand: remake it with the command below. -->",
             "",
             f"Made by `{command}` from a study folder that `tslip study{' --robust' if robust is not None else ''}` "
-            f"computed: tslip-mj {prov.get('package_version')} (sources {source_digest()}), MuJoCo "
+            f"computed: tslip-mj {prov.get('package_version')} (sources {digest}){now}, MuJoCo "
             f"{prov.get('mujoco_version')}, timestep {prov.get('timestep')} s, {prov.get('integrator')}. "
             "`tests/test_docs.py` recomputes a sample of these rows with the installed code and compares them.",
             "",
