@@ -37,15 +37,16 @@ from ..core.layout import MODELS, model_variant
 from ..core.params import TSLIPParams
 from ..core.series import SERIES_FIELDS, series_fields
 from ..core.status import Status
+from .layout import (  # noqa: F401  (the folder's names, read through this module too)
+    CONDITIONS_DIR,
+    DAMPING_DIR,
+    EXTRAS_DIR,
+    MANIFEST_FILE,
+    RESULT_FILE,
+    SERIES_FILE,
+    TABLE_FILE,
+)
 from .schema import describe, result_problems
-
-MANIFEST_FILE = "study.json"
-TABLE_FILE = "results.csv"
-RESULT_FILE = "result.json"
-SERIES_FILE = "steady_step.npz"
-CONDITIONS_DIR = "conditions"
-EXTRAS_DIR = "extras"
-DAMPING_DIR = "damping"
 
 
 def _exact_decimal(x: float, min_decimals: int) -> tuple[str, int]:
