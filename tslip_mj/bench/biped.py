@@ -21,14 +21,15 @@ WALK_R_VP = 0.2  # m
 
 
 def _step_timer(sim: Simulation, section: Section, gait):
-    """A function that takes one section-to-section step of the gait and returns (wall s, simulated s)."""
+    """A function that takes one section-to-section step of the gait and returns its CPU time (s, of this thread:
+    other processes on a shared machine do not count); `.simulated` is the step's simulated time."""
     law = VPLaw(VirtualPoint(gait.r_vp, gait.theta_vp))
 
     def run() -> float:
         section.start(sim, gait.apex, gait.theta_td)
-        t = time.perf_counter()
+        t = time.thread_time()
         res = sim.run_step(gait.theta_td, law)
-        wall = time.perf_counter() - t
+        wall = time.thread_time() - t
         if not res.ok:
             raise RuntimeError(f"benchmark step failed: {res.reason}")
         run.simulated = res.t_end
@@ -39,7 +40,7 @@ def _step_timer(sim: Simulation, section: Section, gait):
 
 
 def biped_lines(rounds: int = 7) -> list[Line]:
-    """µs of wall time per simulated second: a walking step and a biped running step of the biped against the
+    """µs of CPU time per simulated second: a walking step and a biped running step of the biped against the
     monopod's apex step (each at its own periodic orbit)."""
     mono = solve_orbit(TSLIPParams(c=default_damping(SPEED)), SPEED, R_VP, THETA_DES)
     run_sec = Section("biped", "run")
@@ -63,9 +64,9 @@ def biped_lines(rounds: int = 7) -> list[Line]:
     per = {k: best[k] / timers[k].simulated * 1e6 for k in timers}  # µs per simulated s
     ref = "monopod apex step"
     return [
-        Line(f"monopod apex step ({SPEED:g} m/s, r_VP {R_VP:+g}), per simulated s", per["monopod"], "us"),
-        Line(f"biped walking step ({WALK_SPEED:g} m/s, r_VP {WALK_R_VP:+g}), per simulated s", per["walk"], "us",
+        Line(f"monopod apex step ({SPEED:g} m/s, r_VP {R_VP:+g}), CPU per simulated s", per["monopod"], "us"),
+        Line(f"biped walking step ({WALK_SPEED:g} m/s, r_VP {WALK_R_VP:+g}), CPU per simulated s", per["walk"], "us",
              per["monopod"], ref),
-        Line(f"biped running step ({SPEED:g} m/s, r_VP {R_VP:+g}), per simulated s", per["run"], "us",
+        Line(f"biped running step ({SPEED:g} m/s, r_VP {R_VP:+g}), CPU per simulated s", per["run"], "us",
              per["monopod"], ref),
     ]  # fmt: skip
