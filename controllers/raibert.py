@@ -30,12 +30,22 @@ class RaibertGains:
 
 def raibert_update(theta_td: float, apex: ApexState, prev: ApexState, xdot_target: float, g: RaibertGains) -> float:
     """Next touch-down angle (rad), clipped to [30, 90] degrees."""
-    new = (
-        theta_td
-        + g.k_xdot0 * (apex.x_dot - xdot_target)
-        + g.k_xdot * (apex.x_dot - prev.x_dot)
-        + g.k_y * (apex.y - prev.y)
-    )
+    return raibert_angle(theta_td, apex.x_dot, apex.y, prev.x_dot, prev.y, xdot_target, g.k_xdot0, g.k_xdot, g.k_y)
+
+
+def raibert_angle(
+    theta_td: float,
+    x_dot: float,
+    y: float,
+    prev_x_dot: float,
+    prev_y: float,
+    xdot_target: float,
+    k_xdot0: float,
+    k_xdot: float,
+    k_y: float,
+) -> float:
+    """`raibert_update` of plain floats (compiled code calls it: `tslip_mj.core.jit.PLAIN_MODULES`)."""
+    new = theta_td + k_xdot0 * (x_dot - xdot_target) + k_xdot * (x_dot - prev_x_dot) + k_y * (y - prev_y)
     return min(max(new, THETA_TD_MIN), THETA_TD_MAX)
 
 

@@ -125,6 +125,9 @@ def run_cases() -> dict[str, np.ndarray]:
     for k in range(2):
         for j, res in enumerate(run_steps(sims, tds, laws)):
             step_arrays(f"batch/{k}/{j}/", res, sims[j], out)
+    for k, forces in enumerate((True, False)):  # recorded in threads, with and without the constraint forces
+        for j, res in enumerate(run_steps(sims, tds, laws, record=True, contact_forces=forces)):
+            step_arrays(f"batch recorded/{k}/{j}/", res, sims[j], out)
     pieces, evs = advance_sims(sims, np.full(4, 0.05))
     out["batch/pieces"] = pieces
     out["batch/event_names"] = np.array([str(e) for e in evs])

@@ -24,7 +24,7 @@ from tslip_mj.controllers.virtual_point import VirtualPoint
 
 from tslip_mj.core import capi, native
 from tslip_mj.core.params import TSLIPParams
-from tslip_mj.core.sim import Simulation
+from tslip_mj.core.sim import Simulation, run_steps
 
 pytestmark = pytest.mark.skipif(native.unavailable_reason() is not None, reason="numba cfunc unavailable here")
 CASES = Path(__file__).with_name("machine_cases.py")
@@ -101,3 +101,30 @@ def test_the_phase_is_the_set_of_legs_on_the_ground() -> None:
     assert names == ["stance", "ascent", "descent"]
     assert {c for _, c, _ in seen} == {(), (0,)}
     assert math.isfinite(sim.time)
+
+
+def test_a_recorded_batch_equals_the_steps_one_by_one() -> None:
+    """run_steps(record=True) in threads gives each step's series of run_step(record=True); without the contact
+    forces the GRF columns are NaN and every other column keeps its bits."""
+
+    def sims():
+        out = [Simulation(TSLIPParams(c=849.0)) for _ in range(3)]
+        for k, s in enumerate(out):
+            s.reset(APEX, THETA_TD + 0.01 * k)
+        return out
+
+    laws = [VPLaw(VirtualPoint(-0.2, 0.01 * k)) for k in range(3)]
+    tds = [THETA_TD + 0.01 * k for k in range(3)]
+    one = [s.run_step(td, law, record=True) for s, td, law in zip(sims(), tds, laws, strict=True)]
+    full = run_steps(sims(), tds, laws, record=True)
+    bare = run_steps(sims(), tds, laws, record=True, contact_forces=False)
+    grf = ("grf_x_constraint", "grf_y_constraint")
+    for a, b, c in zip(one, full, bare, strict=True):
+        assert a.ok and a.series.keys() == b.series.keys() == c.series.keys()
+        for key in a.series:
+            np.testing.assert_array_equal(b.series[key], a.series[key], err_msg=key)
+            if key in grf:
+                assert np.isnan(c.series[key]).all() and np.any(a.series[key] != 0.0)
+            else:
+                np.testing.assert_array_equal(c.series[key], a.series[key], err_msg=key)
+        assert a.end == b.end == c.end and a.events == b.events == c.events

@@ -5,11 +5,15 @@ import math
 import numpy as np
 import pytest
 from tslip_mj.controllers import ApexState, VirtualPoint
+from tslip_mj.controllers.hip_laws import VPLaw
+from tslip_mj.controllers.pid import PIDGains
 
-from tslip_mj.analysis.metrics import step_metrics
+from tslip_mj.analysis.gait import initial_guess
+from tslip_mj.analysis.metrics import MANY_KEYS, step_metrics, step_metrics_many
+from tslip_mj.analysis.quadrature import SampleQuadrature, parts_of_grids
 from tslip_mj.core.params import TSLIPParams
 from tslip_mj.core.series import SERIES_FIELDS
-from tslip_mj.core.sim import StepResult
+from tslip_mj.core.sim import Simulation, StepResult
 from tslip_mj.core.status import Status
 
 T, T_TD, T_TO = 0.3, 0.1, 0.25  # s: step (apex to apex), touch-down, take-off
@@ -90,3 +94,50 @@ def test_peak_metrics(m):
     assert m["damper_force_peak"] == pytest.approx(20.0, rel=1e-12)
     assert m["max_compression"] == pytest.approx(0.075, rel=1e-12)
     assert m["max_ldot"] == pytest.approx(1.0, rel=1e-12)
+
+
+def recorded_steps() -> list[StepResult]:
+    """Recorded MuJoCo steps: the VP below, above and at the CoM, with and without the PID."""
+    out = []
+    for speed, r_vp, pid in ((5.0, -0.2, None), (7.0, 0.4, PIDGains(600.0, 60.0)), (4.0, 0.0, PIDGains(2400.0, 240.0))):
+        sim = Simulation(TSLIPParams(c=900.0))
+        apex, theta_td = initial_guess(speed, -0.17)
+        sim.reset(apex, theta_td)
+        for _ in range(2):
+            res = sim.run_step(theta_td, VPLaw(VirtualPoint(r_vp, 0.02), pid, -0.17), record=True)
+            if not res.ok:
+                break
+            out.append(res)
+    assert len(out) >= 4
+    return out
+
+
+def test_metrics_of_many_steps_have_the_bits_of_each_step() -> None:
+    """step_metrics_many (one quadrature pass over all steps) equals step_metrics of each, bit for bit."""
+    steps = [synthetic_step(), *recorded_steps()]
+    flipped = synthetic_step()
+    flipped.series["tau_vp"] = flipped.series["tau_vp"] * np.cos(40.0 * flipped.series["t"])  # roots in stance
+    steps.append(flipped)
+    many = step_metrics_many(steps)
+    for step, m in zip(steps, many, strict=True):
+        assert m == step_metrics(step, TSLIPParams(), keys=MANY_KEYS)
+    assert many[-1]["hip_work_pos"] > 0.0 and many[-1]["hip_work_neg"] < 0.0  # both signs: roots were found
+    hip = ("hip_work_pos", "hip_work_net")
+    assert step_metrics_many(steps[:2], hip) == [step_metrics(s, TSLIPParams(), keys=hip) for s in steps[:2]]
+    with pytest.raises(ValueError, match="step_metrics_many gives duty_factor, .*; not excursion_deg"):
+        step_metrics_many(steps, ("excursion_deg",))
+
+
+def test_parts_of_many_grids_have_the_bits_of_each_grid() -> None:
+    rng = np.random.default_rng(0)
+    ts, ps = [], []
+    for n in (2, 3, 5, 40, 200):
+        t = np.sort(rng.uniform(0.0, 1.0, n))
+        t = np.sort(np.concatenate([t, t[n // 2 : n // 2 + 1]]))  # a repeated instant splits the grid
+        ts.append(t)
+        ps.append(np.sin(25.0 * t + rng.uniform()) + 0.1 * rng.standard_normal(t.size))
+    ts.append(np.array([0.5]))  # one sample: no interval
+    ps.append(np.array([1.0]))
+    got = parts_of_grids(ts, ps)
+    for t, p, row in zip(ts, ps, got, strict=True):
+        assert tuple(row) == SampleQuadrature(t).parts(p)

@@ -16,7 +16,7 @@ import numpy as np
 from ..core.params import SimConfig, TSLIPParams
 from ..core.sim import StepResult
 from .extrema import cubic_extrema, hermite_coefficients, located_extrema, stationary_points
-from .quadrature import SampleQuadrature
+from .quadrature import SampleQuadrature, parts_of_grids
 
 METRIC_KEYS = (
     "duty_factor",
@@ -271,6 +271,71 @@ def _peaks(
     return out
 
 
+def _checked_series(step: StepResult, caller: str) -> dict[str, np.ndarray]:
+    if step.series is None or not step.ok:
+        raise ValueError(f"{caller} needs a completed step recorded with record=True")
+    return step.series
+
+
+def _stance_slice(s: dict[str, np.ndarray]) -> slice:
+    """The stance samples: contiguous, both ends at the located events."""
+    idx = np.flatnonzero(s["stance"] > 0)
+    return slice(int(idx[0]), int(idx[-1]) + 1)
+
+
+def _timing_metrics(step: StepResult, th: np.ndarray, stance: slice) -> dict[str, float]:
+    """The metrics of the step's event times and its pitch at touch-down and take-off."""
+    t_c = step.t_to - step.t_td
+    T = step.t_end
+    return {
+        "duty_factor": t_c / (2.0 * T),
+        "contact_time": t_c,
+        "step_time": T,
+        "trunk_mean_deg": math.degrees(step.mean_theta),
+        "stance_omega_mean_deg_s": math.degrees(float(th[stance.stop - 1] - th[stance.start]) / t_c),
+        "theta_td_deg": math.degrees(step.theta_td),
+    }
+
+
+MANY_KEYS = (
+    "duty_factor",
+    "contact_time",
+    "step_time",
+    "trunk_mean_deg",
+    "stance_omega_mean_deg_s",
+    "theta_td_deg",
+    "hip_work_pos",
+    "hip_work_neg",
+    "hip_work_net",
+)
+"""The metrics `step_metrics_many` gives."""
+
+
+def step_metrics_many(steps: list[StepResult], keys: tuple[str, ...] = MANY_KEYS) -> list[dict[str, float]]:
+    """`step_metrics(step, keys=keys)` of each recorded, completed step, the same bits, for the keys in MANY_KEYS
+    (the timing metrics and the hip's works): the hip works of all steps in one pass of the quadrature
+    (`tslip_mj.analysis.quadrature.parts_of_grids`). The series may lack the GRF columns (NaN)."""
+    unknown = set(keys) - set(MANY_KEYS)
+    if unknown:
+        raise ValueError(f"step_metrics_many gives {', '.join(MANY_KEYS)}; not {', '.join(sorted(unknown))}")
+    out, grids, hip = [], [], []
+    works = bool(set(keys) & set(_POWER_KEYS["hip"]))
+    for step in steps:
+        s = _checked_series(step, "step_metrics_many")
+        stance = _stance_slice(s)
+        out.append(_timing_metrics(step, s["theta"], stance))
+        if works:
+            st = s["stance"][stance] > 0
+            tau = s["tau_vp"][stance] + s["tau_pid"][stance]
+            rate = s["psi_dot"][stance] - s["omega"][stance]  # hip joint rate
+            grids.append(s["t"][stance])
+            hip.append(np.where(st, tau * rate, 0.0))
+    if works:
+        for m, parts in zip(out, parts_of_grids(grids, hip), strict=True):
+            m |= dict(zip(_POWER_KEYS["hip"], parts, strict=True))
+    return [{k: float(m[k]) for k in MANY_KEYS if k in keys} for m in out]
+
+
 def step_metrics(
     step: StepResult, params: TSLIPParams, config: SimConfig | None = None, keys: tuple[str, ...] | None = None
 ) -> dict[str, float]:
@@ -282,26 +347,13 @@ def step_metrics(
     the touch-down sample of stance to the take-off one. Against the exact step (tslip_mj.analysis.reference)
     every metric is within 1e-4 at the default timestep (tests/test_reference.py).
     """
-    s = step.series
-    if s is None or not step.ok:
-        raise ValueError("step_metrics needs a completed step recorded with record=True")
+    s = _checked_series(step, "step_metrics")
     wanted = set(METRIC_KEYS + EXTRA_KEYS if keys is None else keys)
     t = s["t"]
-    st = s["stance"] > 0
-    idx = np.flatnonzero(st)
-    i0, i1 = int(idx[0]), int(idx[-1])
-    stance = slice(i0, i1 + 1)  # contiguous: the stance samples, both ends at the located events
-    t_c = step.t_to - step.t_td
+    stance = _stance_slice(s)
     T = step.t_end
     th = s["theta"]
-    m = {
-        "duty_factor": t_c / (2.0 * T),
-        "contact_time": t_c,
-        "step_time": T,
-        "trunk_mean_deg": math.degrees(step.mean_theta),
-        "stance_omega_mean_deg_s": math.degrees(float(th[i1] - th[i0]) / t_c),
-        "theta_td_deg": math.degrees(step.theta_td),
-    }
+    m = _timing_metrics(step, th, stance)
     if wanted & {"excursion_deg", "max_flexion_phase_pct"}:
         th_min, th_max = located_extrema(SampleQuadrature(t), th, s["omega"])  # Hermite cubics of theta, omega
         m["excursion_deg"] = math.degrees(th_max.value - th_min.value)

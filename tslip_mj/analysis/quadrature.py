@@ -36,25 +36,7 @@ class SampleQuadrature:
     def _basis(self) -> tuple[np.ndarray, np.ndarray]:
         """(nodes, inv): the sample indices of each interval's cubic and the matrix from their values to its
         coefficients (built on first use: a grid used only for Hermite cubics never needs it)."""
-        t = self.t
-        idx, mats = [], []
-        for s0, s1 in self.pieces:
-            i = np.arange(s0, s1 - 1)
-            m = min(s1 - s0, 4)
-            lo = np.clip(i - 1, s0, s1 - m)  # the m nodes nearest to each interval, inside the piece
-            nodes = lo[:, None] + np.arange(m)[None, :]
-            h = t[i + 1] - t[i]
-            s = (t[nodes] - t[i][:, None]) / h[:, None]  # node times in units of the interval, 0 and 1 at its ends
-            full = np.zeros((i.size, 4, 4))
-            full[:, :, :m] = _lagrange_basis(s)
-            pad = np.zeros((i.size, 4), dtype=np.int64)
-            pad[:, :m] = nodes
-            pad[:, m:] = nodes[:, :1]  # unused columns (their weights are zero)
-            idx.append(pad)
-            mats.append(full)
-        if not idx:
-            return np.zeros((0, 4), dtype=np.int64), np.zeros((0, 4, 4))
-        return np.concatenate(idx), np.concatenate(mats)
+        return interval_basis(self.t, self.pieces)
 
     def coefficients(self, p: np.ndarray) -> np.ndarray:
         """(..., intervals, 4): c0 + c1 s + c2 s^2 + c3 s^3 over each interval, s in [0, 1]: the cubic through
@@ -76,21 +58,7 @@ class SampleQuadrature:
         p = np.asarray(p, dtype=np.float64)
         if self.left.size == 0:
             return np.zeros((p.shape[0], 3))
-        c = self.coefficients(p).reshape(-1, 4)
-        total = _antiderivative(c, 1.0)
-        a, b = c[:, 0], c.sum(axis=1)  # the values at the interval's ends (the samples)
-        change = (a > 0.0) & (b < 0.0) | (a < 0.0) & (b > 0.0)
-        pos = np.where(~change & ((a > 0.0) | (b > 0.0)), total, 0.0)
-        neg = np.where(~change & ~((a > 0.0) | (b > 0.0)), total, 0.0)
-        if np.any(change):
-            cc = c[change]
-            r = _root(cc)
-            first = _antiderivative(cc, r)
-            second = _antiderivative(cc, 1.0) - first
-            starts_positive = cc[:, 0] > 0.0
-            pos_c = np.where(starts_positive, first, second)
-            neg_c = np.where(starts_positive, second, first)
-            pos[change], neg[change] = pos_c, neg_c
+        pos, neg = _signed_parts(self.coefficients(p).reshape(-1, 4), None)
         pos_sum = np.sum(self.h * pos.reshape(p.shape[0], -1), axis=1)
         neg_sum = np.sum(self.h * neg.reshape(p.shape[0], -1), axis=1)
         return np.stack([pos_sum, neg_sum, pos_sum + neg_sum], axis=1)
@@ -114,6 +82,87 @@ class SampleQuadrature:
         inc = np.zeros(self.n)
         inc[self.left + 1] = self.h * _antiderivative(c, 1.0)
         return np.cumsum(inc)
+
+
+def interval_basis(t: np.ndarray, piece_list: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """(nodes, inv) of every interval of the pieces, in order: the indices of the (at most four) samples of its
+    piece nearest to it, and the matrix from their values to the cubic's coefficients (unused columns: weight 0).
+
+    Each interval's entries are functions of its own samples only, computed for all intervals at once (a grid's
+    intervals alone or several grids' side by side give the same bits)."""
+    if not piece_list:
+        return np.zeros((0, 4), dtype=np.int64), np.zeros((0, 4, 4))
+    starts = np.array([a for a, _ in piece_list], dtype=np.int64)
+    ends = np.array([b for _, b in piece_list], dtype=np.int64)
+    counts = ends - starts - 1  # intervals per piece
+    i = np.concatenate([np.arange(a, b - 1) for a, b in piece_list])
+    s0, s1 = np.repeat(starts, counts), np.repeat(ends, counts)
+    m = np.minimum(s1 - s0, 4)
+    lo = np.clip(i - 1, s0, s1 - m)  # the m nodes nearest to each interval, inside the piece
+    h = t[i + 1] - t[i]
+    nodes = np.zeros((i.size, 4), dtype=np.int64)
+    inv = np.zeros((i.size, 4, 4))
+    for k in np.unique(m):
+        rows = np.flatnonzero(m == k)
+        nk = lo[rows][:, None] + np.arange(k)[None, :]
+        s = (t[nk] - t[i[rows]][:, None]) / h[rows][:, None]  # node times in units of the interval, 0 and 1 at its ends
+        inv[rows, :, :k] = _lagrange_basis(s)
+        nodes[rows, :k] = nk
+        nodes[rows, k:] = nk[:, :1]  # unused columns (their weights are zero)
+    return nodes, inv
+
+
+def _signed_parts(c: np.ndarray, group: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The positive and negative parts of each cubic's integral over [0, 1] (c: (intervals, 4)), split at the root
+    where the end values differ in sign; `group` (ascending ids per interval, or None: one group) says which roots
+    are found together (`_root`)."""
+    total = _antiderivative(c, 1.0)
+    a, b = c[:, 0], c.sum(axis=1)  # the values at the interval's ends (the samples)
+    change = (a > 0.0) & (b < 0.0) | (a < 0.0) & (b > 0.0)
+    pos = np.where(~change & ((a > 0.0) | (b > 0.0)), total, 0.0)
+    neg = np.where(~change & ~((a > 0.0) | (b > 0.0)), total, 0.0)
+    if np.any(change):
+        cc = c[change]
+        r = _root(cc, None if group is None else group[change])
+        first = _antiderivative(cc, r)
+        second = _antiderivative(cc, 1.0) - first
+        starts_positive = cc[:, 0] > 0.0
+        pos_c = np.where(starts_positive, first, second)
+        neg_c = np.where(starts_positive, second, first)
+        pos[change], neg[change] = pos_c, neg_c
+    return pos, neg
+
+
+def parts_of_grids(ts: list[np.ndarray], ps: list[np.ndarray]) -> np.ndarray:
+    """(grids, 3): `SampleQuadrature(t).parts(p)` (positive, negative and net integral) of each grid t and its
+    series p, the same bits, all grids in one pass (the interval tables side by side, each grid's roots found
+    together as its own quadrature finds them, each grid's sums over its own intervals)."""
+    out = np.zeros((len(ts), 3))
+    offsets, piece_list, grid_of_piece = [0], [], []
+    for g, t in enumerate(ts):
+        for a, b in pieces(np.asarray(t, dtype=np.float64)) if len(t) >= 2 else []:
+            piece_list.append((a + offsets[-1], b + offsets[-1]))
+            grid_of_piece.append(g)
+        offsets.append(offsets[-1] + len(t))
+    if not piece_list:
+        return out
+    t_all = np.concatenate([np.asarray(t, dtype=np.float64) for t in ts])
+    p_all = np.concatenate([np.asarray(p, dtype=np.float64) for p in ps])
+    nodes, inv = interval_basis(t_all, piece_list)
+    counts = np.array([b - a - 1 for a, b in piece_list], dtype=np.int64)
+    group = np.repeat(np.array(grid_of_piece, dtype=np.int64), counts)
+    left = np.concatenate([np.arange(a, b - 1) for a, b in piece_list])
+    h = t_all[left + 1] - t_all[left]
+    c = np.einsum("nij,...nj->...ni", inv, p_all[None, :][..., nodes]).reshape(-1, 4)
+    pos, neg = _signed_parts(c, group)
+    bounds = np.searchsorted(group, np.arange(len(ts) + 1))
+    for g in range(len(ts)):
+        j0, j1 = bounds[g], bounds[g + 1]
+        if j1 > j0:
+            pos_sum = np.sum((h[j0:j1] * pos[j0:j1]).reshape(1, -1), axis=1)
+            neg_sum = np.sum((h[j0:j1] * neg[j0:j1]).reshape(1, -1), axis=1)
+            out[g] = pos_sum[0], neg_sum[0], (pos_sum + neg_sum)[0]
+    return out
 
 
 def _lagrange_basis(s: np.ndarray) -> np.ndarray:
@@ -152,12 +201,17 @@ def _antiderivative(c: np.ndarray, s) -> np.ndarray:
     return c[:, 0] * s + c[:, 1] * s**2 / 2.0 + c[:, 2] * s**3 / 3.0 + c[:, 3] * s**4 / 4.0
 
 
-def _root(c: np.ndarray) -> np.ndarray:
+def _root(c: np.ndarray, group: np.ndarray | None = None) -> np.ndarray:
     """The root in (0, 1) of each cubic whose end values differ in sign: Newton from the chord's root, kept inside
-    the bracket (a step that would leave it is a bisection), to machine precision."""
+    the bracket (a step that would leave it is a bisection), to machine precision.
+
+    The roots of a group (`group`: ascending ids, None: all one group) stop together, at the first iteration where
+    every one of them has converged; the others go on."""
     a, b = c[:, 0], c.sum(axis=1)
     lo, hi = np.zeros(c.shape[0]), np.ones(c.shape[0])
     r = a / (a - b)
+    out = np.empty(c.shape[0])
+    live = np.ones(c.shape[0], dtype=bool)
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(_NEWTON_STEPS):
             f = c[:, 0] + r * (c[:, 1] + r * (c[:, 2] + r * c[:, 3]))
@@ -167,7 +221,17 @@ def _root(c: np.ndarray) -> np.ndarray:
             step = r - f / (c[:, 1] + r * (2.0 * c[:, 2] + 3.0 * r * c[:, 3]))
             new = np.where((step > lo) & (step < hi), step, 0.5 * (lo + hi))
             new = np.where(f == 0.0, r, new)  # an exact root stays
-            if np.all(np.abs(new - r) <= 4.0 * np.finfo(float).eps):
-                return new
+            close = np.abs(new - r) <= 4.0 * np.finfo(float).eps
+            if group is None:
+                if np.all(close):
+                    return new
+            else:
+                open_groups = np.unique(group[~close])
+                done = live & ~np.isin(group, open_groups)
+                out[done] = new[done]
+                live &= ~done
+                if not live.any():
+                    return out
             r = new
-    return r
+    out[live] = r[live]
+    return out

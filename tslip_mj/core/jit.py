@@ -32,6 +32,7 @@ from numba.extending import register_jitable  # noqa: E402
 
 PLAIN_MODULES = (
     "tslip_mj.controllers.pid",
+    "tslip_mj.controllers.raibert",
     "tslip_mj.controllers.virtual_point",
     "tslip_mj.controllers.hip_laws",
     "tslip_mj.core.kinematics",
@@ -39,6 +40,8 @@ PLAIN_MODULES = (
     "tslip_mj.core.layout",
 )
 """Modules of plain float functions that compiled code calls (each function registered once)."""
+KERNEL_PACKAGES = ("core", "envs")
+"""The sub-packages whose modules may compile with `jit` (their sources enter the cache's digest)."""
 
 
 def _module_file(name: str) -> Path | None:
@@ -79,12 +82,13 @@ def _uses_jit(path: Path) -> bool:
 
 def kernel_sources() -> list[Path]:
     """Every source file compiled code depends on: the modules that compile with `jit` (found in the package's
-    core), the plain modules, and everything of the package they import, transitively (a package's `__init__`
-    counts, its own re-exports are not followed)."""
-    core = Path(__file__).resolve().parent
+    core and in the environments' kernels: `KERNEL_PACKAGES`), the plain modules, and everything of the package
+    they import, transitively (a package's `__init__` counts, its own re-exports are not followed)."""
+    package = Path(__file__).resolve().parents[1]
     todo = [
-        ".".join(("tslip_mj", "core", *p.relative_to(core).with_suffix("").parts))
-        for p in sorted(core.glob("**/*.py"))
+        ".".join(("tslip_mj", *p.relative_to(package).with_suffix("").parts))
+        for sub in KERNEL_PACKAGES
+        for p in sorted((package / sub).glob("**/*.py"))
         if _uses_jit(p)
     ]
     todo += list(PLAIN_MODULES)

@@ -435,11 +435,16 @@ def run_steps(
     theta_td: list[float],
     laws: list[HipLaw],
     pid_integrals: list[float | None] | None = None,
+    record: bool = False,
+    contact_forces: bool = True,
 ) -> list[StepResult]:
-    """One step of each simulation (not recorded), together in numba's threads.
+    """One step of each simulation, together in numba's threads.
 
-    The same results as `sim.run_step(...)` of each, one after the other (tested). Every simulation needs its own
-    model (they all do: one per Simulation).
+    The same results as `sim.run_step(..., record=record)` of each, one after the other (tested). With `record`
+    and not `contact_forces` the samples skip the forward pass that gives the constraint forces: the series'
+    GRF columns (`grf_x_constraint`, `grf_y_constraint`) are NaN, every other column has the bits of a full
+    recording. Every simulation
+    needs its own model (they all do: one per Simulation).
     """
     n = len(sims)
     pid_integrals = pid_integrals if pid_integrals is not None else [None] * n
@@ -455,8 +460,8 @@ def run_steps(
     if batch:
         machines = [sims[i]._machine for i in batch]
         for mc, t0 in zip(machines, t0s, strict=True):
-            mc.begin_step(t0, record=False)
-        status = run_loops(machines)
+            mc.begin_step(t0, record, contact_forces)
+        status = run_loops(machines, record)
         for j, i in enumerate(batch):
             out[i] = sims[i]._end_step(out[i], t0s[j], int(status[j]))
     return out

@@ -80,6 +80,7 @@ from .layout import (
     PL_UD,
     PL_VHIP,
     PL_VLEG,
+    RECORD_NO_FORCES,
     S_FAIL_CODE,
     S_FAIL_LEG,
     S_FAIL_VALUE,
@@ -343,12 +344,17 @@ def healthy(d, OFF, P, edges, heights):
 
 @jit
 def sample(m, d, OFF, P, S, rows):
-    """One series row into rows[S_NROWS] (a forward pass for the constraint forces): the trunk, then each leg."""
+    """One series row into rows[S_NROWS] (a forward pass for the constraint forces): the trunk, then each leg.
+
+    With S_RECORD = RECORD_NO_FORCES there is no forward pass and the GRF columns are NaN (the other columns are
+    functions of qpos, qvel and the laws' settings only: the same bits either way)."""
     i = int(S[S_NROWS])
     if i >= rows.shape[0]:
         S[S_STATUS] = ST_ROWS_FULL
         return
-    capi.mj_forward(m, d)
+    forces = S[S_RECORD] != RECORD_NO_FORCES
+    if forces:
+        capi.mj_forward(m, d)
     q, v, ud = _views(m, d, OFF, P)
     x, y, th = trunk(q, P)
     r = rows[i]
@@ -363,9 +369,9 @@ def sample(m, d, OFF, P, S, rows):
         f_sp, f_dp, tau_a, tau_b = 0.0, 0.0, 0.0, 0.0
         if ud[ub + U.L_STANCE] != 0.0:
             f_sp, f_dp, tau_a, tau_b = laws.leg_forces(ud, ub, q, v, share)
-        gx, gy = 0.0, 0.0
+        gx, gy = (0.0, 0.0) if forces else (math.nan, math.nan)
         stance = S[sl(j) + SL_MODE] == STANCE
-        if stance and nefc > 0:
+        if forces and stance and nefc > 0:
             etype = capi.i32_array(d, OFF[O_EFC_TYPE], nefc)
             eid = capi.i32_array(d, OFF[O_EFC_ID], nefc)
             force = capi.f64_array(d, OFF[O_EFC_FORCE], nefc)

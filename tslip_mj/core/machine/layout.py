@@ -99,6 +99,9 @@ def s_size(n_legs: int) -> int:
     return N_S_GLOBAL + n_legs * N_SL
 
 
+# values of S_RECORD: no samples; every sample with a forward pass (the constraint forces, the GRF columns); the
+# samples without it (their GRF columns NaN: every other column has the same bits, the forward pass changes no state)
+RECORD_OFF, RECORD_FULL, RECORD_NO_FORCES = 0.0, 1.0, 2.0
 SWING, ARMED, STANCE = 0.0, 1.0, 2.0  # leg modes: in the air (held at its angle), waiting to land, on the ground
 EV_NONE, EV_TD, EV_TO, EV_SECTION, EV_NO_APEX, EV_FAIL = 0, 1, 2, 3, 4, 5
 FAIL_FOOT_BELOW, FAIL_RISER, FAIL_LENGTHENING, FAIL_NO_LEG, FAIL_PAST_SECTION = 1, 2, 3, 4, 5

@@ -124,6 +124,18 @@ def run_loops(ms, ds, OFF, Ps, Ss, saveds, evs, edges, heights, n_edges):
     return out
 
 
+@jit(parallel=True)
+def run_loops_recorded(ms, ds, OFF, Ps, Ss, saveds, rows, evs, edges, heights, n_edges):
+    """run_loop of every simulation, each recording into its own rows[i] (begun with its first sample), spread
+    over numba's threads."""
+    n = ms.shape[0]
+    out = np.zeros(n, dtype=np.int64)
+    for i in numba.prange(n):
+        k = n_edges[i]
+        out[i] = run_loop(ms[i], ds[i], OFF, Ps[i], Ss[i], saveds[i], rows[i], evs[i], edges[i, :k], heights[i, :k])
+    return out
+
+
 @jit
 def advance_for_many_serial(ms, ds, OFF, Ps, Ss, saveds, edges, heights, n_edges, left, pieces, events, legs):
     """advance_for_many one simulation after the other (a small batch: waking threads costs more than it gives)."""

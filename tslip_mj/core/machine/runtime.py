@@ -121,8 +121,9 @@ class Machine:
         )
         return float(t), int(code), int(leg)
 
-    def begin_step(self, t0: float, record: bool) -> None:
-        """The state of a step after its first sample is due (the Simulation has set the step up)."""
+    def begin_step(self, t0: float, record: bool, contact_forces: bool = True) -> None:
+        """The state of a step after its first sample is due (the Simulation has set the step up); recorded
+        samples without `contact_forces` skip the forward pass and leave the GRF columns NaN."""
         S = self.S
         S[L.S_T0] = t0
         S[L.S_STATUS] = L.ST_RUNNING
@@ -132,7 +133,7 @@ class Machine:
             S[b + L.SL_T_TD] = S[b + L.SL_T_TO] = S[b + L.SL_TD_FOOTX] = math.nan
         S[L.S_NEV] = 0.0
         S[L.S_NROWS] = 0.0
-        S[L.S_RECORD] = 1.0 if record else 0.0
+        S[L.S_RECORD] = (L.RECORD_FULL if contact_forces else L.RECORD_NO_FORCES) if record else L.RECORD_OFF
         if record:
             kernels.sample(self.m, self.d, self.OFF, self.P, S, self.rows)
 
@@ -182,25 +183,36 @@ def _check_distinct(machines: Sequence[Machine]) -> None:
         raise ValueError("simulations stepped together must not share an MjModel (event location sets its timestep)")
 
 
-def run_loops(machines: Sequence[Machine]) -> np.ndarray:
-    """`run_loop` of every machine (each begun with `begin_step`, not recording) in numba's threads; statuses."""
+def run_loops(machines: Sequence[Machine], record: bool = False) -> np.ndarray:
+    """`run_loop` of every machine (each begun with `begin_step`, recording as it was begun: `record` says that
+    every one records, none otherwise) in numba's threads; statuses. A recording lands in each machine's rows."""
     _check_distinct(machines)
     edges, heights, n_edges = _terrain_table(machines)
     Ss = _stack([mc.S for mc in machines])
     saveds = _stack([mc.saved for mc in machines])
     evs = np.zeros((len(machines), L.N_EVENTS, 4))
-    status = loops.run_loops(
+    args = (
         np.array([mc.m for mc in machines], dtype=np.int64),
         np.array([mc.d for mc in machines], dtype=np.int64),
         machines[0].OFF,
         _stack([mc.P for mc in machines]),
         Ss,
         saveds,
-        evs,
-        edges,
-        heights,
-        n_edges,
     )
+    if record:
+        if any(mc.S[L.S_RECORD] == L.RECORD_OFF for mc in machines):
+            raise ValueError("run_loops(record=True): every machine must be begun recording")
+        width = max(mc.rows.shape[1] for mc in machines)
+        rows = np.empty((len(machines), max(mc.n_rows for mc in machines), width))
+        for i, mc in enumerate(machines):
+            n = int(mc.S[L.S_NROWS])
+            rows[i, :n, : mc.rows.shape[1]] = mc.rows[:n]  # the first sample, taken by begin_step
+        status = loops.run_loops_recorded(*args, rows, evs, edges, heights, n_edges)
+        for i, mc in enumerate(machines):
+            n = min(int(Ss[i, L.S_NROWS]), mc.n_rows)
+            mc.rows[:n] = rows[i, :n, : mc.rows.shape[1]]
+    else:
+        status = loops.run_loops(*args, evs, edges, heights, n_edges)
     for i, mc in enumerate(machines):
         mc.S[:] = Ss[i, : mc.S.size]
         mc.ev[:] = evs[i]
@@ -240,3 +252,48 @@ def advance_many(machines: Sequence[Machine], left: np.ndarray) -> tuple[np.ndar
     for i, mc in enumerate(machines):
         mc.S[:] = Ss[i, : mc.S.size]
     return pieces, codes, legs
+
+
+class MachineBatch:
+    """Machines of one model layout whose states live in the rows of shared arrays, so that compiled code steps
+    them all in one call without copying anything in or out.
+
+    Each machine's `P`, `S` and `saved` become views of a row of `P`, `S` and `saved` here (the machine and its
+    Simulation go on reading and writing them as before). The terrain table follows the machines' terrains
+    (`terrain()`).
+    """
+
+    def __init__(self, machines: Sequence[Machine]) -> None:
+        _check_distinct(machines)
+        if len({(mc.S.size, mc.P.size, mc.saved.size) for mc in machines}) != 1:
+            raise ValueError("a MachineBatch needs machines of one model layout (the same array sizes)")
+        self.machines = list(machines)
+        self.m = np.array([mc.m for mc in machines], dtype=np.int64)
+        self.d = np.array([mc.d for mc in machines], dtype=np.int64)
+        self.OFF = machines[0].OFF
+        self.P = np.stack([mc.P for mc in machines])
+        self.S = np.stack([mc.S for mc in machines])
+        self.saved = np.stack([mc.saved for mc in machines])
+        for i, mc in enumerate(machines):
+            mc.P = self.P[i]
+            mc.S = self.S[i]
+            mc.saved = self.saved[i]
+        self._sources: list[np.ndarray | None] = [None] * len(machines)
+        self._table = _terrain_table(machines)
+
+    def terrain(self, changed: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(edges, heights, n_edges) of every machine's current terrain: the rows of the machines whose terrain
+        has changed are written again (those in `changed`, or every one that has a new terrain: None)."""
+        edges, heights, n_edges = self._table
+        for i in range(len(self.machines)) if changed is None else changed:
+            mc = self.machines[i]
+            if self._sources[i] is mc.edges:
+                continue
+            k = mc.edges.size
+            if k > edges.shape[1]:  # wider than the table: a new one
+                self._table = _terrain_table(self.machines)
+                self._sources = [mc.edges for mc in self.machines]
+                return self._table
+            edges[i, :k], heights[i, :k], n_edges[i] = mc.edges, mc.heights, k
+            self._sources[i] = mc.edges
+        return self._table
