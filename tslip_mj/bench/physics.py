@@ -132,7 +132,7 @@ def physics_lines(rounds: int = 7, quick: bool = False) -> list[Line]:
 
     def reference() -> float:
         t = time.perf_counter()
-        reference_step(params, gait.apex, gait.theta_td, vp, tau_max=cfg.tau_max)
+        reference_step(params, gait.apex, gait.theta_td, vp.vp, tau_max=cfg.tau_max)
         return time.perf_counter() - t
 
     apex_step(nat)()  # compile outside the timing
