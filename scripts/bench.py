@@ -1,4 +1,4 @@
-"""Benchmarks: `python scripts/bench.py [--quick] [--envs] [--fidelity] [--study]`, the same as `tslip bench`.
+"""Benchmarks: `python scripts/bench.py [--quick] [--envs] [--vector] [--fidelity] [--study]`, as `tslip bench`.
 
 The measurements live in tslip_mj/bench/.
 """

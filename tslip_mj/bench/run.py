@@ -13,6 +13,7 @@ def run_bench(
     quick: bool = False,
     rounds: int = 7,
     envs: bool = False,
+    vector: bool = False,
     fidelity: bool = False,
     study: bool = False,
     study_large: bool = False,
@@ -44,6 +45,10 @@ def run_bench(
         from .envs import env_lines
 
         out(env_lines(seconds=0.5 if quick else 1.0))
+    elif vector:
+        from .envs import vector_lines
+
+        out(vector_lines(seconds=0.5 if quick else 1.0))
     from .workloads import rerun_line, study_lines
 
     out([rerun_line()])

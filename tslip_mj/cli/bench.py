@@ -12,6 +12,9 @@ def add_parser(sub) -> None:
     p.add_argument("--quick", action="store_true", help="fewer rounds; no orbit timing")
     p.add_argument("--rounds", type=int, default=7, help="interleaved rounds per timing; the best is kept")
     p.add_argument("--envs", action="store_true", help="also the environments against Hopper-v5, and the vector env")
+    p.add_argument(
+        "--vector", action="store_true", help="also the vector envs against SyncVectorEnv (included in --envs)"
+    )
     p.add_argument("--fidelity", action="store_true", help="also the error against the exact ODE over the timestep")
     p.add_argument(
         "--study", action="store_true", help="also `tslip study` end to end: sweep, figures, report, a rerun"
@@ -32,6 +35,7 @@ def main(args: argparse.Namespace) -> int:
         quick=args.quick,
         rounds=3 if args.quick else args.rounds,
         envs=args.envs,
+        vector=args.vector,
         fidelity=args.fidelity,
         study=args.study,
         study_large=args.study_large,

@@ -49,6 +49,7 @@ def register_envs() -> None:
         register(
             id=STEP_ENV_ID,
             entry_point="tslip_mj.envs.step:TSLIPStepEnv",
+            vector_entry_point="tslip_mj.envs.vector:TSLIPStepVectorEnv",
             max_episode_steps=STEP_MAX_EPISODE_STEPS,
         )
 

@@ -17,10 +17,14 @@ from ..core.hybrid import STEP_EPS
 from ..core.params import SimConfig
 from ..core.terrain import Terrain
 from .base import TSLIPEnvBase, make_simulation, start_apex
+from .decisions import hip_reward_terms
 
 CONTROL_PERIOD = 2e-3  # s: the default control period (500 Hz)
 SPEED_SCALE = 1.0  # m/s, width of the speed-tracking kernel
 LEAN_SCALE = math.radians(10.0)  # rad, width of the lean-tracking kernel
+REWARD_TERMS = ("reward_speed", "reward_lean", "reward_ctrl", "reward_survive")
+NO_APEX = "no apex after take-off (vertical speed <= 0)"  # info["failure"] of these episode ends
+FOOT_BELOW_AT_APEX = "foot below ground at apex: apex too low for this touch-down angle"
 
 
 @dataclass
@@ -286,6 +290,11 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         return self.frame_skip * self.sim.config.timestep
 
     @property
+    def step_eps(self) -> float:
+        """s: a control step ends when less than this is left of its period (the rounding of the sums)."""
+        return STEP_EPS * self.sim.config.timestep
+
+    @property
     def is_healthy(self) -> bool:
         """The state has not diverged, the hip is at or above ``healthy_hip_height`` and the pitch is in
         ``healthy_angle_range`` (whether or not ``terminate_when_unhealthy``)."""
@@ -365,7 +374,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         self._laws.set_external(tau)
         if self._touchdown_action:
             self._td_command = self._decode_td(float(a[1]))
-        ctx = _ControlStep(float(a[0]), tau, self.dt, STEP_EPS * self.sim.config.timestep)
+        ctx = _ControlStep(float(a[0]), tau, self.dt, self.step_eps)
         self._start_piece(ctx)
         return ctx
 
@@ -385,7 +394,7 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         if event == "apex":
             failure = self._next_touchdown()
         elif event == "no_apex":
-            failure = "no apex after take-off (vertical speed <= 0)"
+            failure = NO_APEX
         elif event == "fail":
             failure = sim.failure[1]
         ctx.failure = failure or self._unhealthy_reason()
@@ -398,14 +407,8 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         failure = ctx.failure
         obs = self._get_obs()
         x, _, th, vx, _, _ = sim.tmodel.trunk_state(sim.data)
-        dv = (vx - self.target_speed) / SPEED_SCALE if math.isfinite(vx) else math.inf
-        dth = (th - self.theta_des) / LEAN_SCALE if math.isfinite(th) else math.inf
-        terms = {
-            "reward_speed": self._w_speed * math.exp(-dv * dv),
-            "reward_lean": self._w_lean * math.exp(-dth * dth),
-            "reward_ctrl": -self._w_ctrl * ctx.action0**2,
-            "reward_survive": 0.0 if failure else self._healthy_reward,
-        }
+        values = hip_reward_terms(bool(failure), vx, th, ctx.action0, *self._reward_constants)
+        terms = dict(zip(REWARD_TERMS, values, strict=True))
         reward = terms["reward_speed"] + terms["reward_lean"] + terms["reward_ctrl"] + terms["reward_survive"]
         info = {
             **terms,
@@ -422,6 +425,20 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         self._ended = bool(failure)
         return obs, reward, self.terminated, False, info
 
+    @property
+    def _reward_constants(self) -> tuple[float, ...]:
+        """The env's constants of `hip_reward_terms`, in its order after the step's values."""
+        return (
+            self.target_speed,
+            self.theta_des,
+            SPEED_SCALE,
+            LEAN_SCALE,
+            self._w_speed,
+            self._w_lean,
+            self._w_ctrl,
+            self._healthy_reward,
+        )
+
     def _next_touchdown(self) -> str:
         """At an apex: choose the touch-down angle (Raibert law or the commanded one) and check the foot clears."""
         sim = self.sim
@@ -433,5 +450,5 @@ class TSLIPHipEnv(TSLIPEnvBase, utils.EzPickle):
         try:
             sim.set_touchdown_angle(theta_td)
         except ValueError:
-            return "foot below ground at apex: apex too low for this touch-down angle"
+            return FOOT_BELOW_AT_APEX
         return ""

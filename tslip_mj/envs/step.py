@@ -20,6 +20,7 @@ from ..core.params import SimConfig
 from ..core.sim import StepResult
 from ..core.terrain import Terrain
 from .base import TSLIPEnvBase, make_simulation, start_apex
+from .decisions import step_reward_terms
 
 SPEED_SCALE = 0.5  # m/s, width of the apex-speed tracking kernel
 LEAN_SCALE = math.radians(5.0)  # rad, width of the mean-pitch tracking kernel
@@ -34,6 +35,7 @@ OBSERVATION_NAMES = (
     "theta_vp",
     "target_speed",
 )
+REWARD_TERMS = ("reward_speed", "reward_lean", "reward_energy", "reward_survive")
 INFO_METRICS = ("duty_factor", "excursion_deg", "stance_omega_mean_deg_s", "hip_work_pos", "hip_work_net")
 
 
@@ -293,6 +295,34 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
             vals.insert(0, x)
         return np.nan_to_num(np.array(vals, dtype=np.float64), nan=0.0, posinf=1e6, neginf=-1e6)
 
+    def _reward_terms(self, res: StepResult, healthy: bool, recorded: bool, hip_work_pos: float):
+        """The reward terms (`REWARD_TERMS`) of a step (`tslip_mj.envs.decisions.step_reward_terms`)."""
+        ok = res.ok
+        return step_reward_terms(
+            ok,
+            healthy,
+            recorded,
+            res.end.x_dot if ok else 0.0,
+            res.mean_theta,
+            hip_work_pos,
+            *self._reward_constants,
+        )
+
+    @property
+    def _reward_constants(self) -> tuple[float, ...]:
+        """The env's constants of `step_reward_terms`, in its order after the step's values."""
+        return (
+            self.target_speed,
+            self.theta_des,
+            SPEED_SCALE,
+            LEAN_SCALE,
+            self._w_speed,
+            self._w_lean,
+            self._w_energy,
+            self._healthy_reward,
+            self._energy_scale,
+        )
+
     # --- health -------------------------------------------------------------------------------------------
     @property
     def is_healthy(self) -> bool:
@@ -358,20 +388,13 @@ class TSLIPStepEnv(TSLIPEnvBase, utils.EzPickle):
             self._obs = self._make_obs(y, vx, th, om, res.mean_theta, theta_td, r_vp, theta_vp, x)
 
         info: dict[str, object] = {}
-        terms = {"reward_speed": 0.0, "reward_lean": 0.0, "reward_energy": 0.0, "reward_survive": 0.0}
-        if res.ok:
-            if res.series is not None:
-                m = step_metrics(res, sim.params, sim.config, keys=INFO_METRICS)
-                info.update({k: float(m[k]) for k in INFO_METRICS})
-                terms["reward_energy"] = -self._w_energy * float(m["hip_work_pos"]) / self._energy_scale
-            if not failure:
-                dv = (res.end.x_dot - self.target_speed) / SPEED_SCALE
-                dth = (res.mean_theta - self.theta_des) / LEAN_SCALE
-                terms["reward_speed"] = self._w_speed * math.exp(-dv * dv)
-                terms["reward_lean"] = self._w_lean * math.exp(-dth * dth)
-                terms["reward_survive"] = self._healthy_reward
-            else:
-                terms["reward_energy"] = 0.0
+        hip_work_pos = 0.0
+        recorded = res.ok and res.series is not None
+        if recorded:
+            m = step_metrics(res, sim.params, sim.config, keys=INFO_METRICS)
+            info.update({k: float(m[k]) for k in INFO_METRICS})
+            hip_work_pos = float(m["hip_work_pos"])
+        terms = dict(zip(REWARD_TERMS, self._reward_terms(res, not failure, recorded, hip_work_pos), strict=True))
         reward = terms["reward_speed"] + terms["reward_lean"] + terms["reward_energy"] + terms["reward_survive"]
         x_now = sim.tmodel.trunk_state(sim.data)
         info.update(
