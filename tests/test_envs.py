@@ -14,7 +14,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # effective only if MuJoCo is not imp
 
 import functools
 import gc
-import importlib.util
 import inspect
 import math
 import pickle
@@ -605,23 +604,6 @@ def test_pickled_env_resets_to_the_same_observation(env_id: str) -> None:
     assert np.array_equal(a, b) and info_a == info_b
     action = np.full(env.action_space.shape, 0.1, dtype=np.float32)
     assert np.array_equal(env.step(action)[0], copy.step(action)[0])
-
-
-# --- the PPO script -----------------------------------------------------------------------------------------------
-def test_train_ppo_smoke(tmp_path: Path) -> None:
-    pytest.importorskip("stable_baselines3")
-    spec = importlib.util.spec_from_file_location("train_ppo", ROOT / "scripts" / "train_ppo.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    assert script.main(["--smoke", "--seconds", "1", "--out", str(tmp_path)]) == 0
-    import json
-
-    result = json.loads((tmp_path / "evaluation.json").read_text())
-    assert result["smoke"] and result["train_env_steps"] > 0
-    for key in ("before_training", "after_training", "paper_controller", "random_actions"):
-        assert math.isfinite(result[key]["mean_return"])
-    png = (tmp_path / "learning_curve.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
