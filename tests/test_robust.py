@@ -79,6 +79,13 @@ def test_basin_is_reproducible_and_counts_outcomes(loop) -> None:
     b = robust.basin(loop, 8, seed=3)
     assert [t.as_dict() for t in a.trials] == [t.as_dict() for t in b.trials]  # same seed, same bits
     assert [t.distance for t in a.trials] == [t.distance for t in b.trials]
+    pool: list[Simulation] = []
+    robust.basin(loop, 4, seed=5, sims=pool)
+    ground = robust.step_limit(loop, "up", maximum=0.02, sims=pool)  # the pool's simulations on other grounds
+    assert ground.largest_m > 0.0
+    d = robust.basin(loop, 8, seed=3, sims=pool)  # simulations reused run after run: the same bits as new ones
+    assert [t.as_dict() for t in d.trials] == [t.as_dict() for t in a.trials]
+    assert [t.distance for t in d.trials] == [t.distance for t in a.trials]
     c = robust.basin(loop, 8, seed=4)
     assert [t.start for t in c.trials] != [t.start for t in a.trials]
     s = a.summary()
@@ -172,3 +179,25 @@ def test_study_robust_is_resumable(capsys, tmp_path) -> None:
     assert (out / "figures" / "fig11_robustness_vs_radius.png").exists()
     assert "## Robustness under the designed controller" in (out / "report.md").read_text()
     assert math.isfinite(json.loads(files[0].read_text())["summary"]["basin"]["fraction"])
+
+
+def test_early_verdicts_equal_trials_run_to_their_end(loop) -> None:
+    """The return set's early verdicts against every trial run to its end, on 24 kicks of the basin and 8 of its
+    pitch x pitch-rate slice at one condition: the same outcome for each, steps to return within a few (the
+    linear loop's prediction after the verdict), and most trials ending early, well before their return."""
+    sims: list[Simulation] = []
+    early = robust.with_return_set(loop, sims)
+    rs = early.return_set
+    assert rs.level > 0.0 and rs.rho < 1.0, rs.summary()
+    assert all(c["passed"] for c in rs.checks[:-1])  # the level: the last one that passed, all smaller passing
+    for n, seed, dims in ((24, 0, (0, 1, 2, 3)), (8, 1, robust.SLICE_DIMS)):
+        fast = robust.basin(early, n, seed, dims=dims, sims=sims)
+        full = robust.basin(loop, n, seed, dims=dims, sims=sims)
+        assert [t.outcome for t in fast.trials] == [t.outcome for t in full.trials]
+        assert all(t.verdict_step is None for t in full.trials)
+        ended = [(a, b) for a, b in zip(fast.trials, full.trials, strict=True) if a.verdict_step is not None]
+        assert len(ended) >= n // 2 and fast.summary()["early_verdicts"] == len(ended)
+        for a, b in ended:
+            assert a.outcome == "returned" and a.verdict_step < b.steps
+            assert abs(a.steps - b.steps) <= max(3, 0.03 * b.steps), (a.steps, b.steps)
+            assert a.distance == b.distance[: a.verdict_step]  # the same run up to the verdict

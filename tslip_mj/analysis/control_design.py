@@ -36,7 +36,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import solve_discrete_lyapunov
+from numpy.linalg._umath_linalg import eigvals as _eigvals
+from scipy.linalg import lapack, solve_discrete_lyapunov
 from scipy.optimize import differential_evolution, minimize
 
 from ..controllers.hip_laws import VPLaw
@@ -194,7 +195,13 @@ def phase2_closed_loop(J: np.ndarray, r_vp: float, g: Phase2Gains, walking: bool
 
 
 def spectral_radius(A: np.ndarray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
+    """The largest modulus of A's eigenvalues: numpy's `eigvals` kernel called without its wrapper's checks (the
+    same bits; the gain searches call it ~10^5 times), the wrapper itself for anything but a finite real matrix."""
+    if A.dtype == np.float64 and A.ndim == 2 and np.isfinite(A).all():
+        rho = float(np.max(np.abs(_eigvals(A, signature="d->D"))))
+        if math.isfinite(rho):
+            return rho
+    return float(np.max(np.abs(np.linalg.eigvals(A))))  # (raises on what the kernel could not do)
 
 
 # Typical deviations that scale the closed-loop states in the transient cost: y, xdot, theta, theta_dot,
@@ -206,17 +213,39 @@ TYPICAL_CLEARANCE = 0.005
 GAMMA_FRACTION = 1.0
 
 
+def discrete_lyapunov(a: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """X with a X a^H - X + q = 0: scipy's `solve_discrete_lyapunov` (its direct method, which it takes below 10
+    states) without its wrapper, the same bits in a tenth of the time (the gain searches call it ~10^4 times;
+    tests/test_procedure.py holds it equal to scipy's). Raises as scipy does on a singular or non-finite system."""
+    n = a.shape[0]
+    if n >= 10 or np.iscomplexobj(a) or np.iscomplexobj(q):
+        return solve_discrete_lyapunov(a, q)
+    lhs = np.eye(n * n) - (a[:, None, :, None] * a[None, :, None, :]).reshape(n * n, n * n)  # I - kron(a, a)
+    if not (np.all(np.isfinite(lhs)) and np.all(np.isfinite(q))):
+        raise ValueError("array must not contain infs or NaNs")
+    _, _, x, info = lapack.dgesv(lhs, q.reshape(-1))
+    if info > 0:
+        raise np.linalg.LinAlgError("Matrix is singular.")
+    return x.reshape(q.shape)
+
+
+def cost_weights(typ: np.ndarray, clear_row: np.ndarray | None = None) -> np.ndarray:
+    """Q = diag(1/typ^2) (+ the clearance output's weight) of `transient_cost` and `cost_matrix`."""
+    Q = np.diag(1.0 / typ**2)
+    if clear_row is not None:
+        Q = Q + np.outer(clear_row, clear_row) / TYPICAL_CLEARANCE**2
+    return Q
+
+
 def cost_matrix(A: np.ndarray, typ: np.ndarray, clear_row: np.ndarray | None = None) -> np.ndarray | None:
     """P = sum_k (A^k)' Q A^k (Q as in `transient_cost`): s0' P s0 is the summed squared scaled deviation of the
     linear closed loop from the deviation s0. None if the loop is not stable."""
     if spectral_radius(A) >= 0.999:
         return None
-    Q = np.diag(1.0 / typ**2)
-    if clear_row is not None:
-        Q = Q + np.outer(clear_row, clear_row) / TYPICAL_CLEARANCE**2
+    Q = cost_weights(typ, clear_row)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        P = solve_discrete_lyapunov(A.T, Q)
+        P = discrete_lyapunov(A.T, Q)
     return P if np.all(np.isfinite(P)) else None
 
 
@@ -225,16 +254,17 @@ def transient_cost(A: np.ndarray, typ: np.ndarray, clear_row: np.ndarray | None 
     deviations: trace(S0 P), P = sum_k (A^k)' Q A^k, Q = diag(1/typ^2) (+ the clearance output's weight).
     Infinite (1e6 + rho) for an unstable loop. Unlike the spectral radius alone, it penalises the transient
     growth of coalescing (near-defective) multipliers that a pure minimax of |lambda| produces."""
+    return _transient_cost(A, typ, cost_weights(typ, clear_row))
+
+
+def _transient_cost(A: np.ndarray, typ: np.ndarray, Q: np.ndarray) -> float:
+    """`transient_cost` with its weights Q made once (`cost_weights`), for the gain searches."""
     rho = spectral_radius(A)
     if rho >= 0.999:
         return 1e6 + rho
-    Q = np.diag(1.0 / typ**2)
-    if clear_row is not None:
-        Q = Q + np.outer(clear_row, clear_row) / TYPICAL_CLEARANCE**2
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            P = solve_discrete_lyapunov(A.T, Q)
+        with np.errstate(all="ignore"):
+            P = discrete_lyapunov(A.T, Q)
     except (np.linalg.LinAlgError, ValueError):
         return 1e6 + rho
     if not np.all(np.isfinite(P)):
@@ -295,7 +325,8 @@ def choose_phase1_gains(
     rho_min, x = _minimise(fr, [box[k] for k in keys], seed)
     if objective == "cost":
         gamma = rho_min + GAMMA_FRACTION * (1.0 - rho_min)
-        f = lambda x: transient_cost(phase1_closed_loop(orb, _Gains(*x)) / gamma, typ, crow)  # noqa: E731
+        Q = cost_weights(typ, crow)
+        f = lambda x: _transient_cost(phase1_closed_loop(orb, _Gains(*x)) / gamma, typ, Q)  # noqa: E731
         _, x = _minimise(f, [box[k] for k in keys], seed)
     g = _raibert(x)
     return g, spectral_radius(phase1_closed_loop(orb, g)), rho_min
@@ -335,7 +366,8 @@ def choose_phase2_gains(
     rho_min, x = _minimise(fr, [box[k] for k in keys], seed)
     if objective == "cost":
         gamma = rho_min + GAMMA_FRACTION * (1.0 - rho_min)
-        f = lambda x: transient_cost(phase2_closed_loop(J, r_vp, gains(x)) / gamma, typ, crow)  # noqa: E731
+        Q = cost_weights(typ, crow)
+        f = lambda x: _transient_cost(phase2_closed_loop(J, r_vp, gains(x)) / gamma, typ, Q)  # noqa: E731
         _, x = _minimise(f, [box[k] for k in keys], seed)
     g = gains(x)
     g = Phase2Gains(g.k_vp, _raibert(g.raibert), g.k_w)

@@ -5,7 +5,9 @@ and the gains, a value that can be printed and saved (`ControllerDesign`); runni
 1. Target: the orbit of `orbit.solve_orbit` and its Jacobian (on the design model, timestep >= DESIGN_TIMESTEP).
    Adaptation-phase gains (`control_design.choose_phase2_gains`, transient-cost objective in a stated box): the
    paper's Eq. 7 (k_vp, k_xdot0, k_xdot, k_y) unless its spectral radius with these gains is above RHO_ACCEPT,
-   then the "paper+dw" variant (Eq. 7 plus k_w times the step-to-step change of the apex pitch rate).
+   then the "paper+dw" variant (Eq. 7 plus k_w times the step-to-step change of the apex pitch rate). With a
+   second core the two laws' searches run side by side, the second in a forked process (`Background`): the
+   same deterministic searches, so the same gains, in the longer one's wall time.
 2. Phase 1 (VP + PID, VP on the world vertical at the desired lean, ki = 0, extended Raibert law): the orbits of
    the VP + PID gait along `control_design.PID_LADDER`, and for each the predicted cost of handing over to the
    adaptation phase from it, with the hand-over VP angle that minimises that cost (closed form). Raibert gains
@@ -19,6 +21,8 @@ and the gains, a value that can be printed and saved (`ControllerDesign`); runni
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,23 +68,101 @@ class Phase1Design:
     missing: list[tuple[PIDGains, str]]  # ladder PIDs without a phase-1 orbit, and why
 
 
-def design_phase2(orbit: Gait, params: TSLIPParams, variant: str = "auto") -> Phase2Design:
+def design_phase2(
+    orbit: Gait, params: TSLIPParams, variant: str = "auto", searches: dict | None = None
+) -> Phase2Design:
     """Gains of the adaptation phase at the solved orbit (transient-cost objective). Variant "auto": the paper's
     Eq. 7 unless its spectral radius with these gains is above RHO_ACCEPT (too slow or unstable), then
-    "paper+dw"."""
+    "paper+dw". `searches` keeps each adaptation law's gain search (`control_design.choose_phase2_gains`, a
+    deterministic function of the orbit) for the next call at the same orbit."""
     J, r = orbit.jacobian, orbit.r_vp
     z = np.array(
         [orbit.apex.y, orbit.apex.x_dot, orbit.apex.theta, orbit.apex.theta_dot, orbit.theta_td, orbit.theta_vp]
     )
-    g_p, rho_p, rho_p_min = cd.choose_phase2_gains(J, r, "paper", z, params)
+    done = searches if searches is not None else {}
+
+    def search(law: str) -> tuple[cd.Phase2Gains, float, float]:
+        if isinstance(done.get(law), Background):
+            got = done.pop(law).result()
+            if got is not None:
+                done[law] = got
+        if law not in done:
+            done[law] = cd.choose_phase2_gains(J, r, law, z, params)
+        return done[law]
+
+    g_p, rho_p, rho_p_min = search("paper")
     if r == 0.0 or variant == "paper" or (variant == "auto" and rho_p <= cd.RHO_ACCEPT):
         A = cd.phase2_closed_loop(J, r, g_p)
         P = cd.phase2_cost_matrix(J, r, g_p, z, params)
         return Phase2Design("paper", g_p, rho_p, rho_p, rho_p_min, None, np.linalg.eigvals(A), P)
-    g_d, rho_d, _ = cd.choose_phase2_gains(J, r, "paper+dw", z, params)
+    g_d, rho_d, _ = search("paper+dw")
     A = cd.phase2_closed_loop(J, r, g_d)
     P = cd.phase2_cost_matrix(J, r, g_d, z, params)
     return Phase2Design("paper+dw", g_d, rho_d, rho_p, rho_p_min, rho_d, np.linalg.eigvals(A), P)
+
+
+class Background:
+    """fn(*args) in a forked process while this one goes on; `result()` is its value, or None if it failed (the
+    caller then computes it itself). A daemonic child: it ends with this process."""
+
+    def __init__(self, fn, *args) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self._recv, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_serve, args=(send, fn, args), daemon=True)
+        self._proc.start()
+        send.close()
+
+    @classmethod
+    def start(cls, fn, *args) -> Background | None:
+        """Started where a second core and fork are there and this is no daemonic worker (which may have no
+        children); else None."""
+        if (os.cpu_count() or 1) < 2 or multiprocessing.current_process().daemon:
+            return None
+        try:
+            return cls(fn, *args)
+        except (OSError, ValueError, AssertionError):
+            return None
+
+    def result(self):
+        try:
+            ok, value = self._recv.recv()
+        except (EOFError, OSError):
+            ok, value = False, None
+        self._recv.close()
+        self._proc.join()
+        return value if ok else None
+
+
+def _serve(conn, fn, args) -> None:
+    try:
+        out = (True, fn(*args))
+    except Exception:
+        out = (False, None)
+    conn.send(out)
+    conn.close()
+
+
+def phase2_searches_in_background(orbit: Gait, params: TSLIPParams, searches: dict) -> None:
+    """Start the "paper+dw" gain search in a second process while this one runs the "paper" search (the design
+    of variant "auto" needs the second when the first is too slow, its attempts fall back on it): the same
+    deterministic function, so the same result, in the wall time of the longer search instead of their sum."""
+    if "paper+dw" in searches or orbit.r_vp == 0.0:
+        return
+    z = orbit_vector(orbit)
+    bg = Background.start(cd.choose_phase2_gains, orbit.jacobian, orbit.r_vp, "paper+dw", z, params)
+    if bg is not None:
+        searches["paper+dw"] = bg
+
+
+def settle_searches(searches: dict) -> None:
+    """Wait for any search still running in the background: the design is a plain value again."""
+    for law, got in list(searches.items()):
+        if isinstance(got, Background):
+            value = got.result()
+            if value is None:
+                del searches[law]
+            else:
+                searches[law] = value
 
 
 def orbit_vector(g: Gait) -> np.ndarray:
@@ -241,12 +323,13 @@ class ControllerDesign:
     controller_kw: dict = field(default_factory=dict)
     section: Section = field(default_factory=lambda: Section())
     _phase2: dict = field(default_factory=dict, repr=False)
+    _searches: dict = field(default_factory=dict, repr=False)  # adaptation law -> its gain search (design_phase2)
     _gains: dict = field(default_factory=dict, repr=False)
     _attempts: dict = field(default_factory=dict, repr=False)
 
     def phase2(self, variant: str) -> Phase2Design:
         if variant not in self._phase2:
-            self._phase2[variant] = design_phase2(self.design_orbit, self.params, variant)
+            self._phase2[variant] = design_phase2(self.design_orbit, self.params, variant, self._searches)
         return self._phase2[variant]
 
     def attempt(self, k: int) -> Attempt:
@@ -311,7 +394,12 @@ def design_controller(
             f"{pid.kp:g}/{pid.kd:g}: {why}" for pid, why in out.ladder[1]
         )
         return out
-    first = out.phase2(variant)
+    if variant == "auto":
+        phase2_searches_in_background(out.design_orbit, params, out._searches)
+    try:
+        first = out.phase2(variant)
+    finally:
+        settle_searches(out._searches)
     variants = [first.variant]
     if variant == "auto" and r_vp != 0.0:  # the other adaptation law is a fall-back
         variants.append("paper+dw" if first.variant == "paper" else "paper")

@@ -155,6 +155,15 @@ def drive(
     return run
 
 
+def simulations(params, config, n: int, pool: list[Simulation] | None = None) -> list[Simulation]:
+    """n simulations of one model: the first n of `pool`, which is extended with new ones as needed (a run puts
+    its simulation at its start, so one simulation serves run after run), or n new ones."""
+    if pool is None:
+        return [Simulation(params, config) for _ in range(n)]
+    pool.extend(Simulation(params, config) for _ in range(n - len(pool)))
+    return pool[:n]
+
+
 def drive_many(runs: list[Run], on_step: Callable[[Run, StepResult], None] | None = None) -> list[Run]:
     """Run many controllers together, their simulations stepping in numba's threads (`run_steps`: the same bits
     as one after the other). Nothing is recorded; a controller that asks for a VP estimate gets none."""

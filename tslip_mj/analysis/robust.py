@@ -18,10 +18,18 @@ The controller sees the apex height above the ground under the CoM (what a leg-l
 step the orbit it returns to is the same gait on the new level. "Back on the orbit": the scaled distance
 max_i |s_i - s*_i| / TYPICAL_i of (apex height above ground, speed, pitch, pitch rate, touch-down angle, VP angle)
 below `RETURN_TOL` for `RETURN_STEPS` consecutive apexes.
+
+Early verdicts (`SteadyLoop.return_set`, `with_return_set`; `robustness(early=True)`, the default): a trial whose
+state enters the loop's return set (a sublevel set of a quadratic Lyapunov function of the linearised loop, its
+level checked against the nonlinear loop: `tslip_mj.analysis.return_set`) has returned; it stops there, and its
+steps to return are the steps so far plus those of the linear loop from that state (`Trial.verdict_step` says
+where it stopped). Without a return set every trial runs to its end. tests/test_robust.py holds the early verdicts
+equal to full-length trials (same outcomes, steps to return within a few).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable
@@ -37,7 +45,8 @@ from ..core.params import SimConfig, TSLIPParams
 from ..core.sim import Simulation, StepResult
 from ..core.terrain import Terrain
 from .control_design import TYPICAL
-from .loop import Run, drive, drive_many
+from .loop import Run, drive, drive_many, simulations
+from .return_set import ReturnSet, find_return_set
 
 RETURN_TOL = 0.01  # scaled distance to the orbit that counts as back on it (0.1 mm, 1 mm/s, 0.01 deg, ...)
 RETURN_STEPS = 3  # consecutive apexes within RETURN_TOL
@@ -89,6 +98,7 @@ class SteadyLoop:
     apex: ApexState  # the orbit's apex (on level ground at 0)
     theta_td: float
     theta_vp: float
+    return_set: ReturnSet | None = None  # where a trial's return is certain (None: every trial runs to its end)
 
     @property
     def target(self) -> np.ndarray:
@@ -104,10 +114,18 @@ class SteadyLoop:
         """The controller in the loop the gait runs in, at the orbit's angles, having seen the orbit's apex."""
         return TwoPhaseController.at_orbit(self.design, self.apex, self.theta_td, self.theta_vp)
 
-    def distance(self, rel: ApexState, pc: TwoPhaseController) -> float:
+    @property
+    def typical(self) -> np.ndarray:
+        return TYPICAL[self.states]
+
+    def deviation(self, rel: ApexState, pc: TwoPhaseController) -> np.ndarray:
+        """The scaled deviation from the orbit, (s - s*) / TYPICAL over `states`, at an apex after the decision."""
         s = np.array([rel.y, rel.x_dot, rel.theta, rel.theta_dot, pc.theta_td, pc.theta_vp])
         i = self.states
-        return float(np.max(np.abs(s[i] - self.target[i]) / TYPICAL[i]))
+        return (s[i] - self.target[i]) / TYPICAL[i]
+
+    def distance(self, rel: ApexState, pc: TwoPhaseController) -> float:
+        return float(np.max(np.abs(self.deviation(rel, pc))))
 
 
 @dataclass
@@ -118,7 +136,8 @@ class Trial:
     outcome: str = "timeout"  # one of OUTCOMES
     steps: int = 0  # to return (returned), before the fall (fell), or run (timeout)
     reason: str = ""
-    distance: list[float] = field(default_factory=list)  # scaled distance to the orbit after each step
+    distance: list[float] = field(default_factory=list)  # scaled distance to the orbit after each step run
+    verdict_step: int | None = None  # the step after which the return set gave the verdict (None: run to its end)
 
     def as_dict(self) -> dict:
         a = self.start
@@ -130,6 +149,7 @@ class Trial:
             "outcome": self.outcome,
             "steps": self.steps,
             "reason": self.reason,
+            "verdict_step": self.verdict_step,
         }
 
 
@@ -139,10 +159,12 @@ class _Trial:
     def __init__(self, loop: SteadyLoop, start: ApexState, on_step=None) -> None:
         self.loop, self.trial, self.on_step = loop, Trial(start), on_step
         self.within = 0
+        self.predicted = 0  # steps of the linear loop after an early verdict
 
     def __call__(self, run: Run, apex: ApexState, res: StepResult) -> str:
         t = self.trial
-        d = self.loop.distance(apex, run.controller)
+        s = self.loop.deviation(apex, run.controller)
+        d = float(np.max(np.abs(s)))
         if math.isfinite(d):
             t.distance.append(d)
         if self.on_step is not None:
@@ -153,24 +175,38 @@ class _Trial:
         if not math.isfinite(d):
             t.reason = "the state diverged"
             return "fell"
+        rs = self.loop.return_set
+        if rs is not None and rs.contains(s):
+            t.verdict_step = run.steps
+            self.predicted = rs.steps_to_return(s, self.within)
+            if run.steps + self.predicted <= MAX_STEPS:
+                return "returned"
+            t.reason = f"not back on the orbit in {MAX_STEPS} steps"
+            return "timeout"
         if run.steps >= MAX_STEPS:
             t.reason = f"not back on the orbit in {MAX_STEPS} steps"
             return "timeout"
         return ""
 
 
-def trial_run(loop: SteadyLoop, start: ApexState, terrain: Terrain | None = None, on_step=None) -> Run:
+def trial_run(
+    loop: SteadyLoop, start: ApexState, terrain: Terrain | None = None, on_step=None, sim: Simulation | None = None
+) -> Run:
     """One trial as a run of the loop: the controller decides at the kicked apex (the previous apex was the
-    orbit's) and runs until it returns, falls or times out."""
-    sim = Simulation(loop.params, loop.config)
-    if terrain is not None:
-        sim.set_terrain(terrain)
+    orbit's) and runs until it returns, falls or times out. `sim`: a simulation of the loop's model to run it on
+    (its ground is set to `terrain`, flat if None)."""
+    if sim is None:
+        sim = Simulation(loop.params, loop.config)
+        if terrain is not None:
+            sim.set_terrain(terrain)
+    else:
+        sim.set_terrain(terrain if terrain is not None else Terrain())
     return Run(sim, loop.controller(), start, MAX_STEPS, _Trial(loop, start, on_step), controller_stops=False)
 
 
 def _trial(run: Run) -> Trial:
     t = run.monitor.trial
-    t.steps = run.steps
+    t.steps = run.steps if t.verdict_step is None else min(run.steps + run.monitor.predicted, MAX_STEPS)
     if run.outcome == "failed":
         t.outcome, t.reason = "fell", run.last.reason
     else:
@@ -183,11 +219,14 @@ def run_trials(
     starts: list[ApexState],
     terrains: list[Terrain | None] | None = None,
     on_step: Callable | None = None,
+    sims: list[Simulation] | None = None,
 ) -> list[Trial]:
     """Run the loop from each start until it returns, falls or times out; the simulations step together
-    (`drive_many`: numba threads), each deciding at its own apexes."""
+    (`drive_many`: numba threads), each deciding at its own apexes. `sims`: simulations to reuse
+    (`tslip_mj.analysis.loop.simulations`)."""
     terrains = terrains if terrains is not None else [None] * len(starts)
-    runs = [trial_run(loop, s, t, on_step) for s, t in zip(starts, terrains, strict=True)]
+    pool = simulations(loop.params, loop.config, len(starts), sims) if sims is not None else [None] * len(starts)
+    runs = [trial_run(loop, s, t, on_step, sim) for s, t, sim in zip(starts, terrains, pool, strict=True)]
     return [_trial(r) for r in drive_many(runs)]
 
 
@@ -219,6 +258,7 @@ class BasinResult:
             "n": self.n,
             "steps_median": self.steps_median,
             "outcomes": counts,
+            "early_verdicts": sum(t.verdict_step is not None for t in self.trials),
             "ranges": self.ranges.as_dict(self.speed),
         }
 
@@ -250,13 +290,15 @@ def basin(
     ranges: BasinRanges | None = None,
     dims: tuple[int, ...] = (0, 1, 2, 3),
     on_step: Callable | None = None,
+    sims: list[Simulation] | None = None,
 ) -> BasinResult:
     """The basin test (module docstring): n Sobol-sampled kicked apexes, each run until it returns, falls or
-    times out. `dims` picks the kicked coordinates (e.g. (2, 3): a pitch x pitch-rate slice)."""
+    times out. `dims` picks the kicked coordinates (e.g. (2, 3): a pitch x pitch-rate slice); `sims`:
+    simulations to reuse (`tslip_mj.analysis.loop.simulations`)."""
     check_int("trials", n, 1, 100_000)
     ranges = ranges or BasinRanges()
     starts = sobol_starts(loop, n, seed, ranges, dims)
-    return BasinResult(ranges, loop.design.speed, run_trials(loop, starts, on_step=on_step))
+    return BasinResult(ranges, loop.design.speed, run_trials(loop, starts, on_step=on_step, sims=sims))
 
 
 # --- ground steps ---------------------------------------------------------------------------------------------
@@ -294,6 +336,7 @@ def step_limit(
     resolution: float = STEP_RESOLUTION,
     maximum: float | None = None,
     scan: float = STEP_SCAN,
+    sims: list[Simulation] | None = None,
 ) -> StepLimit:
     """The largest step `direction` ("down"/"up") after which the loop returns to the orbit, every smaller one
     returning too: steps of `scan`, `2 scan`, ... until the first that does not return (or `maximum`), then
@@ -308,7 +351,7 @@ def step_limit(
     reasons: dict[float, str] = {}
 
     def returns(h: float) -> bool:
-        trial = run_trials(loop, [loop.apex], [step_terrain(loop, sign * h)])[0]
+        trial = run_trials(loop, [loop.apex], [step_terrain(loop, sign * h)], sims=sims)[0]
         tried.append((h, trial.outcome, trial.steps))
         reasons[h] = trial.reason
         return trial.outcome == "returned"
@@ -343,9 +386,18 @@ def steady_loop(procedure, config: SimConfig | None = None) -> SteadyLoop | None
     return SteadyLoop(g.params, config or SimConfig(), procedure.params, g.apex, g.theta_td, vp)
 
 
+def with_return_set(loop: SteadyLoop, sims: list[Simulation] | None = None) -> SteadyLoop:
+    """The loop with its return set (`tslip_mj.analysis.return_set`): trials in it end with an early verdict.
+    `sims`: simulations to reuse (`tslip_mj.analysis.loop.simulations`)."""
+    found = find_return_set(loop, RETURN_TOL, RETURN_STEPS, MAX_STEPS, sims)
+    return dataclasses.replace(loop, return_set=found)
+
+
 def record_run(loop: SteadyLoop, start: ApexState, terrain: Terrain | None, max_steps: int = MAX_STEPS):
-    """One trial run step by step with every step recorded (for the Rerun recording): (Trial, [StepResult])."""
+    """One trial run step by step with every step recorded (for the Rerun recording), to its end (no early
+    verdict): (Trial, [StepResult])."""
     steps: list[StepResult] = []
+    loop = dataclasses.replace(loop, return_set=None)
     run = trial_run(loop, start, terrain, on_step=lambda run, res: steps.append(res))
     run.max_steps = max_steps
     drive(run, record=True)
@@ -370,12 +422,16 @@ def robustness(
     ranges: BasinRanges | None = None,
     procedure=None,
     on_stage: Callable[[str], None] | None = None,
+    early: bool = True,
 ) -> tuple[dict, SteadyLoop | None, dict]:
-    """Design and run the controller, then the basin (and its pitch x pitch-rate slice) and both step limits.
+    """Design and run the controller, then the basin (and its pitch x pitch-rate slice) and both step limits;
+    with `early`, trials that enter the loop's return set end there (`with_return_set`), else every trial runs
+    to its end. `procedure`: a `run_paper_procedure` result of this condition (run with `config`) to reuse.
 
     Returns (summary, loop, details): `summary` holds the plain values of the reports (`status`, `reason`,
     `speed`, `r_vp`, `controller_variant`, `controller_steps`, `basin` {fraction, n, steps_median, outcomes,
-    ranges}, `step_down_max_m`, `step_up_max_m`, ...), `details` every trial and every tried step height.
+    early_verdicts, ranges}, `step_down_max_m`, `step_up_max_m`, `return_set` {level, rho, checks}, ...),
+    `details` every trial and every tried step height.
     """
     import time
 
@@ -406,15 +462,23 @@ def robustness(
         "step_down_max_m": None,
         "step_up_max_m": None,
         "seed": seed,
+        "return_set": None,
     }
     details: dict = {"trials": [], "slice_trials": [], "step_down": None, "step_up": None}
     loop = steady_loop(procedure, config)
     if loop is None:
         summary["seconds"] = seconds
         return summary, None, details
+    sims: list[Simulation] = []  # one simulation per concurrent trial, reused by every test below
+    if early:
+        t = time.perf_counter()
+        stage("return set of the loop (linearisation, Lyapunov level checked on the nonlinear loop)")
+        loop = with_return_set(loop, sims)
+        summary["return_set"] = loop.return_set.summary()
+        seconds["return_set"] = time.perf_counter() - t
     t = time.perf_counter()
     stage(f"basin: {trials} kicked apexes")
-    b = basin(loop, trials, seed, ranges)
+    b = basin(loop, trials, seed, ranges, sims=sims)
     summary["basin"] = b.summary()
     details["trials"] = [tr.as_dict() for tr in b.trials]
     details["trial_distances"] = [tr.distance for tr in b.trials]
@@ -422,14 +486,14 @@ def robustness(
     if slice_trials:
         t = time.perf_counter()
         stage(f"basin slice (pitch x pitch rate): {slice_trials} kicked apexes")
-        s = basin(loop, slice_trials, seed + 1, ranges, dims=SLICE_DIMS)
+        s = basin(loop, slice_trials, seed + 1, ranges, dims=SLICE_DIMS, sims=sims)
         summary["basin_slice"] = s.summary()
         details["slice_trials"] = [tr.as_dict() for tr in s.trials]
         seconds["basin_slice"] = time.perf_counter() - t
     for direction in ("down", "up"):
         t = time.perf_counter()
         stage(f"largest step {direction} (scan by {STEP_SCAN * 1e2:g} cm, bisection to {STEP_RESOLUTION * 1e3:g} mm)")
-        lim = step_limit(loop, direction)
+        lim = step_limit(loop, direction, sims=sims)
         summary[f"step_{direction}_max_m"] = lim.largest_m
         summary[f"step_{direction}_capped"] = lim.bound_m is None
         summary[f"step_{direction}_failure"] = lim.failure

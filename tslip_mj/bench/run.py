@@ -18,6 +18,7 @@ def run_bench(
     study: bool = False,
     study_large: bool = False,
     study_cold: bool = False,
+    robust: bool = False,
     echo=print,
 ) -> list[Line]:
     """Run the chosen measurements; print (through `echo`) one line each; return the lines."""
@@ -57,4 +58,8 @@ def run_bench(
     out([rerun_line()])
     if study or study_large or study_cold:
         out(study_lines(large=study_large, cold=study_cold))
+    if robust:
+        from .robust import robust_lines
+
+        out(robust_lines(trials=32 if quick else 128))
     return lines

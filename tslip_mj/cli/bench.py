@@ -19,6 +19,11 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--study", action="store_true", help="also `tslip study` end to end: sweep, figures, report, a rerun"
     )
+    p.add_argument(
+        "--robust",
+        action="store_true",
+        help="also `tslip robust` at 7 m/s, r_vp -0.4 m with and without early verdicts (minutes; --quick: 32 kicks)",
+    )
     p.add_argument("--study-large", action="store_true", help="also a 196-condition study (a minute or more)")
     p.add_argument(
         "--study-cold", action="store_true", help="also `tslip study` with a cold compiled-code cache (a new HOME)"
@@ -40,5 +45,6 @@ def main(args: argparse.Namespace) -> int:
         study=args.study,
         study_large=args.study_large,
         study_cold=args.study_cold,
+        robust=args.robust,
     )
     return 0

@@ -3,9 +3,11 @@
 Designs and runs the paper's controller (`tslip run --method controller`), then the basin of kicked apexes (Sobol
 points around the orbit: apex height, speed, pitch, pitch rate), a pitch x pitch-rate slice of it, and the largest
 ground step down and up after which the controller returns to the orbit (1 cm scan, then bisection to 1 mm); see
-`tslip_mj.analysis.robust`. With `--starts N`, instead: the start basin, from how many of N starts in a box around
-the documented start the designed procedure reaches the gait (`tslip_mj.analysis.start_basin`). Exit 0: measured;
-1: the condition has no gait (or the controller does not reach it); 2: bad input.
+`tslip_mj.analysis.robust`. A trial that enters the loop's return set ends there with an early verdict (the JSON's
+`early_verdicts`); `--no-early` runs every trial to its end. With `--starts N`, instead: the start basin, from
+how many of N starts in a box around the documented start the designed procedure reaches the gait
+(`tslip_mj.analysis.start_basin`). Exit 0: measured; 1: the condition has no gait (or the controller does not
+reach it); 2: bad input.
 """
 
 from __future__ import annotations
@@ -43,6 +45,12 @@ def add_parser(sub) -> None:
         "(+-5 cm apex height, +-20 %% speed, +-10 deg pitch, +-60 deg/s pitch rate)",
     )
     p.add_argument("--seed", type=bounded_int("--seed", 0, 2**32 - 1), default=0, help="Sobol scrambling seed")
+    p.add_argument(
+        "--no-early",
+        action="store_true",
+        help="run every trial to its end (by default a trial that enters the loop's return set, a Lyapunov sublevel "
+        "set checked on the nonlinear loop, ends there with an early verdict)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", default=None, help="folder for robust.json (every trial) and the figure robust.png/pdf")
     add_rerun_arguments(p)
@@ -70,6 +78,7 @@ def main(args: argparse.Namespace) -> int:
             seed=args.seed,
             slice_trials=slice_trials,
             on_stage=lambda text: print(f"tslip robust: {text}", file=sys.stderr),
+            early=not args.no_early,
         )
         summary.update({"c": params.c, "damping": args.damping, "lean_deg": args.lean_deg})
         if logger is not None and loop is not None:
@@ -165,6 +174,11 @@ def outcome_text(outcomes: dict[str, int]) -> str:
     return ", ".join(f"{n} {words.get(k, k)}" for k, n in outcomes.items())
 
 
+def _early(b: dict) -> str:
+    n = b.get("early_verdicts")
+    return f"; {n} ended early in the return set" if n else ""
+
+
 def format_summary(s: dict) -> str:
     """A readable summary of `tslip robust`, with units (metres, as in the JSON)."""
     lines = [
@@ -177,7 +191,7 @@ def format_summary(s: dict) -> str:
         r = b["ranges"]
         lines.append(
             f"basin: {b['fraction']:.1%} of {b['n']} kicked apexes return ({outcome_text(b['outcomes'])}; median "
-            f"{_fmt(b['steps_median'])} steps to return)"
+            f"{_fmt(b['steps_median'])} steps to return{_early(b)})"
         )
         lines.append(
             f"  kicks up to +-{r['y_m']:g} m apex height, +-{r['x_dot_m_s']:.3g} m/s, +-{r['theta_deg']:g} deg pitch, "
@@ -187,7 +201,7 @@ def format_summary(s: dict) -> str:
     if sl:
         lines.append(
             f"basin slice (pitch x pitch rate): {sl['fraction']:.1%} of {sl['n']} return "
-            f"({outcome_text(sl['outcomes'])})"
+            f"({outcome_text(sl['outcomes'])}{_early(sl)})"
         )
     for d in ("down", "up"):
         v = s.get(f"step_{d}_max_m")

@@ -277,6 +277,7 @@ def robust_key(spec: StudySpec, trials: int, seed: int) -> str:
     import hashlib
     import json
 
+    from ..analysis import return_set as rs
     from ..analysis import robust
 
     settings = {
@@ -285,6 +286,7 @@ def robust_key(spec: StudySpec, trials: int, seed: int) -> str:
         "seed": seed,
         "ranges": dataclasses.asdict(robust.BasinRanges()),
         "return": [robust.RETURN_TOL, robust.RETURN_STEPS, robust.MAX_STEPS],
+        "return_set": [rs.FD_STEP, list(rs.LEVELS), rs.SAMPLES, rs.CHECK_STEPS, rs.COND_MAX, rs.SEED],
         "steps": [robust.STEP_RESOLUTION, robust.STEP_SCAN, robust.STEP_DOWN_MAX, robust.STEP_UP_MAX],
     }
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
