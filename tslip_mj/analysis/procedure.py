@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -59,6 +60,22 @@ class ProcedureResult:
         return self.phase2.variant if self.phase2 is not None else "none"
 
 
+def has_startup_limits(tp: TwoPhaseParams) -> bool:
+    return tp.td_rate_max is not None or tp.leg_l0 is not None
+
+
+def without_startup_limits(tp: TwoPhaseParams) -> TwoPhaseParams:
+    return dataclasses.replace(tp, td_rate_max=None, leg_l0=None)
+
+
+def attempt_order(design: ControllerDesign) -> list[tuple[int, bool]]:
+    """The attempts in the order they run: (plan index, start-up limits on). Every attempt of the plan with its
+    start-up limits, then, for a start none of them carries to the gait, the same attempts without them (the
+    limits hold the touch-down angle back, which at a few conditions keeps a ladder from its gait)."""
+    n = len(design.plan)
+    return [(k, True) for k in range(n)] + [(k, False) for k in range(n)]
+
+
 def run_paper_procedure(
     params: TSLIPParams,
     speed: float,
@@ -99,12 +116,14 @@ def run_paper_procedure(
         start = (start, cd.start_touchdown(params, speed, theta_des, start))
     out.seconds["design"] = time.perf_counter() - t0
     out.seconds["run"] = 0.0
-    for k in range(len(design.plan)):
+    for k, limits in attempt_order(design):
         t2 = time.perf_counter()
         att = design.attempt(k)
         out.seconds["design"] += time.perf_counter() - t2
         if att.duplicate:  # e.g. the best rung is the stiffest: the same run again would fail the same way
             continue
+        if not limits and (att.params is None or not has_startup_limits(att.params)):
+            continue  # the second pass: only attempts whose limits it can take off
         if att.params is None:
             out.attempts.append(
                 {
@@ -116,7 +135,7 @@ def run_paper_procedure(
                 }  # fmt: skip
             )
             continue
-        tp = att.params
+        tp = att.params if limits else without_startup_limits(att.params)
         t3 = time.perf_counter()
         sim = Simulation(params, config, section.model, section.gait)
         run = Run(sim, TwoPhaseController(tp, start[1]), start[0], keep_history=True, section=section)
@@ -131,6 +150,7 @@ def run_paper_procedure(
                 "status": status,
                 "reason": run.reason,
                 "steps": counts,
+                "startup_limits": limits,
                 "startup_limited_steps": run.controller.limited_steps,
             }
         )
@@ -184,6 +204,8 @@ def describe(res: ProcedureResult, start) -> dict:
         if tp is not None and tp.max_steps_adapt > 0
         else f"phase 1 only: VP + PID with the extended Raibert law in {stages} PID stage(s), settled"
     )
+    if tp is not None:
+        structure += "; start-up limits on the touch-down angle" if has_startup_limits(tp) else "; no start-up limits"
     return {
         "structure": structure if tp is not None else "none (no controller could be designed)",
         "variant": res.variant,

@@ -3,8 +3,9 @@
 The starts are a scrambled Sobol sample (seeded) of a box around the documented start (`control_design.start_state`):
 apex height, forward speed, pitch and pitch rate each within `StartBox` of it; the first touch-down angle of each
 start follows the start-up rule (`control_design.start_touchdown`). The controller is designed once for the
-condition; every start runs the design's attempts in order (the first that converges is the start's result), the
-starts of one attempt side by side (`loop.drive_many`). A start *reaches* the gait when its run converges onto the
+condition; every start runs the design's attempts in order (`procedure.attempt_order`: with the start-up limits,
+then without; the first that converges is the start's result), the starts of one attempt side by side
+(`loop.drive_many`). A start *reaches* the gait when its run converges onto the
 condition's orbit: apex height within REACH_TOL_Y and the touch-down and VP angles within REACH_TOL_DEG.
 """
 
@@ -22,6 +23,7 @@ from ..core.status import Status
 from . import control_design as cd
 from .design import ControllerDesign, design_controller
 from .loop import Run, drive_many
+from .procedure import attempt_order, has_startup_limits, without_startup_limits
 
 REACH_TOL_Y = 1e-5  # m: a converged run's apex height off the orbit's
 REACH_TOL_DEG = 1e-3  # deg: its touch-down and VP angles off the orbit's
@@ -98,12 +100,15 @@ def start_basin(
             todo.append((i, cd.start_touchdown(params, speed, theta_des, a)))
         except ValueError as e:  # no attempt can start from here
             last[i] = _outcome(a, False, Status.FELL, str(e), None, 0)
-    for k_att in range(len(design.plan)):
+    for k_att, limits in attempt_order(design):
         att = design.attempt(k_att)
         if att.duplicate or att.params is None or not todo:
             continue
+        if not limits and not has_startup_limits(att.params):
+            continue
+        tp = att.params if limits else without_startup_limits(att.params)
         runs = [
-            Run(Simulation(params, config, section.model, section.gait), TwoPhaseController(att.params, td0),
+            Run(Simulation(params, config, section.model, section.gait), TwoPhaseController(tp, td0),
                 starts[i], section=section)
             for i, td0 in todo
         ]  # fmt: skip
@@ -117,6 +122,7 @@ def start_basin(
             if run.controller.limited_steps:
                 last[i]["variant"] += "+startup"
             last[i]["startup_limited_steps"] = run.controller.limited_steps
+            last[i]["startup_limits"] = limits
             if not reached:
                 still.append((i, td0))
         todo = still
