@@ -27,6 +27,20 @@ def controller_rows(root) -> list[dict] | None:
     return read_controller_table(path) if path.exists() else None
 
 
+def controller_commits(root) -> list[str]:
+    """The code versions (git commits) that computed a study's controller runs, from controller/<id>.json."""
+    import json
+    from pathlib import Path
+
+    out = set()
+    for path in sorted((Path(root) / "controller").glob("*.json")):
+        try:
+            out.add(str(json.loads(path.read_text()).get("provenance", {}).get("git_commit") or "unknown"))
+        except (OSError, ValueError, AttributeError):
+            out.add("unreadable")
+    return sorted(out)
+
+
 def _cell(r: dict, run: str) -> str:
     if run == "pure_eq7" and r["r_vp"] == 0.0:
         return f"{int(r[f'{run}_steps'])} (phase 1 only)" if r[f"{run}_reached"] else f"**no**: {r[f'{run}_status']}"
@@ -56,10 +70,11 @@ def _why_not(rows: list[dict], run: str) -> str:
     return "Why not: " + "; ".join(f"{n} × {k}" for k, n in kinds.most_common()) + "."
 
 
-def controller_section(rows: list[dict] | None) -> Block:
+def controller_section(rows: list[dict] | None, commits: list[str] | None = None) -> Block:
     if not rows:
         return []
     s = summary(rows)
+    made = f" Computed by tslip-mj at {', '.join(commits)}." if commits else ""
     out = [
         "## What reaches each gait (tslip study --controller)",
         "",
@@ -68,7 +83,7 @@ def controller_section(rows: list[dict] | None) -> Block:
         "periodic orbit (Newton), the orbits of its phase-1 stages and the gains from their Jacobians. A cell gives "
         "the steps to converge onto the orbit and the variant that ran (`+startup`: the start-up limits on the "
         "touch-down angle acted; `+dw`: the pitch-rate term; `+ladder`: several PID stages), with the attempt when "
-        "it was not the first; or why the run did not converge.",
+        "it was not the first; or why the run did not converge." + made,
     ]
     for run, title in TITLES.items():
         x = s[run]

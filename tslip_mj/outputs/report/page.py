@@ -14,7 +14,7 @@ from ...study.spec import source_digest
 from ...study.storage import MANIFEST_FILE, StudyData, read_json
 from ..figures.robust_figures import robustness_rows
 from .claim import Claim, verdict_counts
-from .controller import controller_rows, controller_section
+from .controller import controller_commits, controller_rows, controller_section
 from .render import claims_table, excursion_section, locally_stable, md_table, stability_section
 from .robustness import robustness_section
 from .rows import fmt, with_gait
@@ -102,7 +102,7 @@ def results_page(study: StudyData, rows: list[dict], claims: list[Claim], comman
         excursion_section(rows, study.speeds),
         stability_section(rows, study.speeds, study.radii),
         robustness_section(robust),
-        controller_section(controller_rows(study.root)),
+        controller_section(controller_rows(study.root), controller_commits(study.root)),
     ]
     return "\n\n".join("\n".join(b) for b in blocks if b) + "\n"
 

@@ -14,7 +14,7 @@ from ...study.storage import EXTRAS_DIR, StudyData
 from ..figures import FIGURES_DIR
 from ..figures.robust_figures import robustness_rows
 from .claim import Claim, verdict_counts
-from .controller import controller_rows, controller_section
+from .controller import controller_commits, controller_rows, controller_section
 from .readings import (
     VP_TOL,
     duty_factor_readings,
@@ -292,7 +292,7 @@ def render_markdown(study: StudyData, rows: list[dict], claims: list[Claim]) -> 
         vp_estimate_section(rows),
         stability_section(rows, study.speeds, study.radii),
         robustness_section(robustness_rows(study)),
-        controller_section(controller_rows(study.root)),
+        controller_section(controller_rows(study.root), controller_commits(study.root)),
         no_gait_section(rows),
         extras_section(study),
         figures_section(study.root),
