@@ -250,6 +250,7 @@ def test_the_study_ends_with_the_claims_the_report_and_its_wall_time(tmp_path, m
     assert last[2].startswith("tslip study: done in ")
     assert "(start " in last[2] and ", sweep " in last[2] and ", figures " in last[2] and ", report " in last[2]
     seconds = [float(x.split()[-2]) for x in last[2].split("(")[1].rstrip(")").split(",")]
-    assert float(last[2].split()[4]) >= sum(seconds) - 0.05  # the command's own time holds its parts
+    # the command's own time holds its parts (each printed to 0.1 s: the sum may exceed it by the roundings)
+    assert float(last[2].split()[4]) >= sum(seconds) - 0.05 * (len(seconds) + 1)
     assert "figures: 100%" in err.replace("\r", "\n") and "writing the claims report" in err
     assert math.isfinite(seconds[0])
