@@ -215,87 +215,66 @@ def run_study(
             shutdown_executor(executor, client)
 
 
-def _run_robust(spec, out, executor, progress, options: RobustOptions) -> Path:
-    """The robustness test of every condition that has a gait, then robustness.csv from the saved results."""
+def _pass(spec, out, executor, progress, desc: str, what: str, read_saved, task, args=()) -> list[dict]:
+    """One pass over every condition that has a gait: `task(spec, v, r, c, out, *args)` in the executor where
+    `read_saved(out, cid, on_problem)` has no result, then the saved records in the grid's order. A task that raises
+    is named on stderr; the others go on (that condition has no row)."""
     from tqdm import tqdm
 
-    hashes = (spec.inputs_hash(),)
-    key = robust_key(spec, options.trials, options.seed)
-    todo, done = [], []
-    for v, r in spec.conditions:
-        cid = storage.condition_id(v, r)
-        rec = storage.read_result(out, cid, hashes)
-        if rec is None or rec["status"] != Status.OK:
-            continue
-        if robust_table.read_robust(out, cid, key, on_problem=lambda m: print(f"tslip study: {m}", file=sys.stderr)):
-            done.append(cid)
-        else:
-            todo.append((v, r, rec["params"]["c"]))
-    errors = []
-    bar = tqdm(total=len(todo) + len(done), initial=len(done), desc="robustness", unit=" conditions",
-               disable=not progress, file=sys.stderr)  # fmt: skip
-    try:
-        pending = {
-            executor.submit(robust_task, spec, v, r, c, str(out), options.trials, options.seed): (v, r)
-            for v, r, c in todo
-        }
-        for fut in cf.as_completed(pending):
-            v, r = pending[fut]
-            try:
-                fut.result()
-            except Exception as e:  # the others go on; this condition has no robustness row
-                errors.append(f"robustness at {v:g} m/s, r_VP {r:+g} m raised {type(e).__name__}: {e}")
-            bar.update(1)
-    finally:
-        bar.close()
-    for e in errors:
-        print(f"tslip study: {e}", file=sys.stderr)
-    recs = []
-    for v, r in sorted(spec.conditions):
-        rec = robust_table.read_robust(out, storage.condition_id(v, r), key)
-        if rec is not None:
-            recs.append(rec)
-    return robust_table.write_robust_table(out / robust_table.ROBUST_TABLE_FILE, recs)
+    def problem(m: str) -> None:
+        print(f"tslip study: {m}", file=sys.stderr)
 
-
-def _run_controller(spec, out, executor, progress) -> Path:
-    """The controller runs (`controller_table.RUNS`) of every condition that has a gait, then controller.csv."""
-    from tqdm import tqdm
-
-    from . import controller_table as ct
-
-    key = ct.controller_key(spec.inputs_hash())
     todo, done = [], []
     for v, r in spec.conditions:
         cid = storage.condition_id(v, r)
         rec = storage.read_result(out, cid, (spec.inputs_hash(),))
         if rec is None or rec["status"] != Status.OK:
             continue
-        if ct.read_controller(out, cid, key, on_problem=lambda m: print(f"tslip study: {m}", file=sys.stderr)):
+        if read_saved(out, cid, problem):
             done.append(cid)
         else:
             todo.append((v, r, rec["params"]["c"]))
     errors = []
-    bar = tqdm(total=len(todo) + len(done), initial=len(done), desc="controller", unit=" conditions",
+    bar = tqdm(total=len(todo) + len(done), initial=len(done), desc=desc, unit=" conditions",
                disable=not progress, file=sys.stderr)  # fmt: skip
     try:
-        pending = {executor.submit(ct.controller_task, spec, v, r, c, str(out)): (v, r) for v, r, c in todo}
+        pending = {executor.submit(task, spec, v, r, c, str(out), *args): (v, r) for v, r, c in todo}
         for fut in cf.as_completed(pending):
             v, r = pending[fut]
             try:
                 fut.result()
-            except Exception as e:  # the others go on; this condition has no controller row
-                errors.append(f"controller runs at {v:g} m/s, r_VP {r:+g} m raised {type(e).__name__}: {e}")
+            except Exception as e:
+                errors.append(f"{what} at {v:g} m/s, r_VP {r:+g} m raised {type(e).__name__}: {e}")
             bar.update(1)
     finally:
         bar.close()
     for e in errors:
-        print(f"tslip study: {e}", file=sys.stderr)
-    recs = []
-    for v, r in sorted(spec.conditions):
-        rec = ct.read_controller(out, storage.condition_id(v, r), key)
-        if rec is not None:
-            recs.append(rec)
+        problem(e)
+    saved = (read_saved(out, storage.condition_id(v, r), None) for v, r in sorted(spec.conditions))
+    return [rec for rec in saved if rec is not None]
+
+
+def _run_robust(spec, out, executor, progress, options: RobustOptions) -> Path:
+    """The robustness test of every condition that has a gait, then robustness.csv from the saved results."""
+    key = robust_key(spec, options.trials, options.seed)
+    recs = _pass(
+        spec, out, executor, progress, "robustness", "robustness",
+        lambda root, cid, on_problem: robust_table.read_robust(root, cid, key, on_problem=on_problem),
+        robust_task, (options.trials, options.seed),
+    )  # fmt: skip
+    return robust_table.write_robust_table(out / robust_table.ROBUST_TABLE_FILE, recs)
+
+
+def _run_controller(spec, out, executor, progress) -> Path:
+    """The controller runs (`controller_table.RUNS`) of every condition that has a gait, then controller.csv."""
+    from . import controller_table as ct
+
+    key = ct.controller_key(spec.inputs_hash())
+    recs = _pass(
+        spec, out, executor, progress, "controller", "controller runs",
+        lambda root, cid, on_problem: ct.read_controller(root, cid, key, on_problem=on_problem),
+        ct.controller_task,
+    )  # fmt: skip
     return ct.write_controller_table(out / ct.CONTROLLER_TABLE_FILE, recs)
 
 
