@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 
 from .. import fileio
-from .storage import UnreadableFile, _read_csv, _write_csv, read_json
+from .storage import _read_csv, _write_csv, read_keyed
 
 CONTROLLER_DIR = "controller"
 CONTROLLER_TABLE_FILE = "controller.csv"
@@ -47,20 +47,11 @@ def controller_key(inputs_hash: str) -> str:
 
 def read_controller(root: Path, cid: str, key: str, on_problem=None) -> dict | None:
     """The saved controller result of a condition with this key, or None (missing, other key, or broken)."""
-    path = controller_path(root, cid)
-    try:
-        rec = read_json(path)
-    except UnreadableFile as e:
-        if on_problem is not None:
-            on_problem(f"{e}: the controller runs are done again")
-        return None
-    if rec is None or rec.get("controller_key") != key:
-        return None
-    if not all(isinstance(rec.get(run), dict) for run in RUNS):
-        if on_problem is not None:
-            on_problem(f"{path}: not a complete controller result: the controller runs are done again")
-        return None
-    return rec
+    return read_keyed(
+        controller_path(root, cid), "controller_key", key,
+        lambda rec: None if all(isinstance(rec.get(run), dict) for run in RUNS) else "not a complete controller result",
+        "the controller runs are done again", on_problem,
+    )  # fmt: skip
 
 
 def run_record(res) -> dict:

@@ -7,7 +7,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from . import schema
-from .storage import UnreadableFile, _read_csv, _write_csv, read_json
+from .storage import _read_csv, _write_csv, read_keyed
 
 ROBUST_DIR = "robust"
 ROBUST_TABLE_FILE = "robustness.csv"
@@ -44,21 +44,11 @@ def robust_path(root: Path, cid: str) -> Path:
 
 def read_robust(root: Path, cid: str, key: str, on_problem=None) -> dict | None:
     """The saved robustness result of a condition computed with this key (inputs and test settings), or None."""
-    path = robust_path(root, cid)
-    try:
-        rec = read_json(path)
-    except UnreadableFile as e:
-        if on_problem is not None:
-            on_problem(f"{e}: the robustness test is run again")
-        return None
-    if rec is None or rec.get("robust_key") != key:
-        return None
-    found = schema.problems(rec, schema.ROBUST)
-    if found:
-        if on_problem is not None:
-            on_problem(f"{path}: {schema.describe(found)}: the robustness test is run again")
-        return None
-    return rec
+    return read_keyed(
+        robust_path(root, cid), "robust_key", key,
+        lambda rec: schema.describe(found) if (found := schema.problems(rec, schema.ROBUST)) else None,
+        "the robustness test is run again", on_problem,
+    )  # fmt: skip
 
 
 def robust_row(rec: dict) -> dict:

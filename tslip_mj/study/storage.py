@@ -213,6 +213,26 @@ def read_json(path: Path) -> dict | None:
 SERIES_KEYS = (*SERIES_FIELDS, "r_vp", "theta_vp", "theta_td")
 
 
+def read_keyed(path: Path, key_field: str, key: str, problem, redo: str, on_problem=None) -> dict | None:
+    """A saved result at `path` computed with `key` (its `key_field`), or None: missing, another key, unreadable,
+    or `problem(rec)` names what is wrong with it; the last two are told to `on_problem` with `redo` (what follows:
+    "the robustness test is run again")."""
+    try:
+        rec = read_json(path)
+    except UnreadableFile as e:
+        if on_problem is not None:
+            on_problem(f"{e}: {redo}")
+        return None
+    if rec is None or rec.get(key_field) != key:
+        return None
+    found = problem(rec)
+    if found:
+        if on_problem is not None:
+            on_problem(f"{path}: {found}: {redo}")
+        return None
+    return rec
+
+
 def series_keys(model: str = "monopod") -> tuple[str, ...]:
     """The arrays of a steady_step.npz of this model: its series fields (one block per leg) and the scalars."""
     if model == "monopod":
