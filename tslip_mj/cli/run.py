@@ -133,13 +133,18 @@ def main(args: argparse.Namespace) -> int:
 
             on_sample = logger.on_sample if logger is not None else None
             if section.walking:
-                raise InputError(
-                    "--method controller runs the designed controller of running; walk with --method orbit"
-                )
-            with controller_progress(args.r_vp) as on_step:
-                gait = run_controller(
-                    params, args.speed, args.r_vp, theta_des, on_sample=on_sample, on_step=on_step, section=section
-                )
+                import math
+
+                from ..analysis.gait import WALK_TOUCHDOWN_DEG
+                from ..analysis.walking_design import run_walking_controller
+
+                attack = math.radians(args.attack_deg if args.attack_deg is not None else WALK_TOUCHDOWN_DEG)
+                gait = run_walking_controller(params, args.speed, args.r_vp, theta_des, attack, on_sample=on_sample)
+            else:
+                with controller_progress(args.r_vp) as on_step:
+                    gait = run_controller(
+                        params, args.speed, args.r_vp, theta_des, on_sample=on_sample, on_step=on_step, section=section
+                    )
         if logger is not None:
             logger.log_gait(gait)  # a failed gait logs its reason and history
         rec = gait_record(gait)
@@ -215,7 +220,8 @@ def stability_text(rec: dict) -> str:
     if fl is None:
         return "stability not known (no Floquet multipliers)"
     word = "locally stable" if rec.get("stable") else "not locally stable"
-    return f"{word}: largest |Floquet multiplier| {_fixed(fl, 4)} {'<' if fl < 1.0 else '>='} 1 with the gains below"
+    gains = "the walking law" if (rec.get("procedure") or {}).get("variant") == "walk-lqr" else "the gains below"
+    return f"{word}: largest |Floquet multiplier| {_fixed(fl, 4)} {'<' if fl < 1.0 else '>='} 1 with {gains}"
 
 
 def format_record(rec: dict) -> str:
@@ -244,6 +250,14 @@ def format_record(rec: dict) -> str:
                 f"gains ({rec.get('controller_variant') or 'grid'}): k_vp {g['k_vp']:g}, Raibert k_xdot0 "
                 f"{g['k_xdot0']:g}, k_xdot {g['k_xdot']:g}, k_y {g['k_y']:g}"
                 + (f", k_w {g['k_w']:g}" if g.get("k_w") else "")
+            )
+        proc = rec.get("procedure") or {}
+        if proc.get("variant") == "walk-lqr":
+            d = proc.get("distance_to_orbit") or {}
+            lines.append(
+                f"walking law (walk-lqr): {rec['controller_steps']} steps from the neutral gait; the reached gait is "
+                f"{d.get('state_max', float('nan')):.2g} (section state) and {d.get('theta_td_deg', float('nan')):.2g} "
+                "deg (touch-down angle) from the design's orbit"
             )
         lines.append(f"{'metric':<28}{'value':>14}  unit")
         for k, v in rec["metrics"].items():
