@@ -504,3 +504,49 @@ def test_pickled_env_resets_to_the_same_observation() -> None:
     assert np.array_equal(a, b) and info_a == info_b
     action = np.full(2, 0.1, dtype=np.float32)
     assert np.array_equal(env.step(action)[0], copy.step(action)[0])
+
+
+# --- the walking law as a policy -----------------------------------------------------------------------------------
+def test_the_walking_law_policy_keeps_walking_where_the_fixed_vp_falls(orbits) -> None:
+    """Started off the walking orbit (1 cm high, 0.1 rad/s), the fixed VP of the orbit falls within 30 s; the
+    walking law (the env's touch-down angles, the policy's VP angle) walks all 30 s and settles near the orbit."""
+    from tslip_mj.analysis.walking_design import design_walking_law
+    from tslip_mj.envs.policies import BipedWalkingLawPolicy
+
+    orbit = orbits["walk"]
+    law, _ = design_walking_law(orbit)
+    off = orbit.apex._replace(y=orbit.apex.y + 0.01, theta_dot=orbit.apex.theta_dot + 0.1)
+    n_max = 15_000  # control steps of 2 ms: 30 s
+    results = {}
+    for name in ("fixed", "law"):
+        kw = {"walking_law": law} if name == "law" else {"touchdown_angle": orbit.theta_td}
+        env = TSLIPBipedEnv(gait="walk", start_state=off, reset_noise_scale=0.0, **kw)
+        policy = (
+            BipedWalkingLawPolicy(env, law)
+            if name == "law"
+            else BipedVPPolicy(env, VirtualPoint(orbit.r_vp, orbit.theta_vp))
+        )
+        obs, _ = env.reset(seed=0)
+        sections, n = [], 0
+        while n < n_max:
+            n += 1
+            obs, _, terminated, _, info = env.step(policy(obs))
+            if "apex" in info["events"]:
+                sections.append(env.sim.apex_state())
+            if terminated:
+                break
+        results[name] = (n, terminated, sections)
+        env.close()
+    assert results["fixed"][1] and results["fixed"][0] < n_max
+    n, terminated, sections = results["law"]
+    assert not terminated and n == n_max and len(sections) > 40
+    # settled near the orbit (the env holds each torque over its 2 ms control step; the orbit's law acts at every
+    # integrator stage): the last sections agree, and are within 1 mm, 0.5 % of the speed, 0.01 rad/s of the orbit
+    last, before = sections[-1], sections[-3]
+    assert abs(last.y - before.y) < 1e-5 and abs(last.x_dot - before.x_dot) < 1e-4
+    assert abs(last.y - orbit.apex.y) < 1e-3 and abs(last.x_dot - orbit.speed) < 5e-3 * orbit.speed
+    assert abs(last.theta_dot - orbit.apex.theta_dot) < 0.01
+    with pytest.raises(ValueError, match="walking_law sets every touch-down angle"):
+        TSLIPBipedEnv(gait="run", walking_law=law)
+    with pytest.raises(ValueError, match="built with this walking_law"):
+        BipedWalkingLawPolicy(TSLIPBipedEnv(gait="walk"), law)

@@ -16,6 +16,7 @@ from ..controllers.limits import DEFAULT_THETA_DES
 from ..controllers.raibert import THETA_TD_MAX, THETA_TD_MIN, RaibertGains, RaibertState
 from ..controllers.state import ApexState
 from ..controllers.validation import check_bool, check_choice, check_int, check_range
+from ..controllers.walking import WalkingLawParams, section_state, walking_command
 from ..core import callbacks
 from ..core.hybrid import STEP_EPS
 from ..core.layout import BIPED
@@ -75,9 +76,11 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
     only while that leg is in stance (a massless leg in the air carries none): a leg that lands during a control
     step gets its torque from its touch-down on. The touch-down angle of the next leg to land is set at every
     section (`info["events"]` "apex": in running the flight's apex, in walking the single stance leg vertical):
-    walking, the fixed angle of attack ``touchdown_angle``; running, the paper's extended Raibert law (as in
-    `TSLIPHip-v0`). A designed controller for it: `tslip_mj.envs.policies.BipedVPPolicy` (the VP law on each
-    stance leg), which walks and runs the periodic orbits of `tslip_mj.solve_orbit` from their section states.
+    walking, the fixed angle of attack ``touchdown_angle`` or the walking law ``walking_law``; running, the paper's
+    extended Raibert law (as in `TSLIPHip-v0`). Designed controllers for it: `tslip_mj.envs.policies.BipedVPPolicy`
+    (the VP law on each stance leg), which walks and runs the periodic orbits of `tslip_mj.solve_orbit` from their
+    section states, and `BipedWalkingLawPolicy` (with ``walking_law``: the walking law's VP angle at each section),
+    which keeps walking where the fixed VP falls off its orbit.
 
     A control step holds the action for ``frame_skip`` physics steps of ``sim_config.timestep``:
     ``dt = frame_skip * sim_config.timestep`` (2 ms by default, for any timestep), and
@@ -178,6 +181,7 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
     | `max_hip_torque` | float | `300.0` | N m | hip torque at an action of 1; (0, 5000], <= `sim_config.tau_max` |
     | `touchdown_angle` | float or None | `None` | rad | touch-down angle (**); [pi/6, pi/2]; None: 69 deg walking |
     | `raibert_gains` | RaibertGains or None | `None` | | running: the touch-down law's gains; None: the paper's |
+    | `walking_law` | WalkingLawParams or None | `None` | | walking: touch-down angles from this law (***) |
     | `start_state` | ApexState or None | `None` | SI | the section state at reset; None: the default (Starting State) |
     | `frame_skip` | int or None | `None` | | physics steps per control step (sets `dt`); [1, 1000]; None: 2 ms worth |
     | `speed_reward_weight` | float | `1.0` | 1 | weight of reward_speed; [0, 1e6] |
@@ -199,7 +203,10 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
     (*) Running with ``damping_c=None`` takes the study's tuned coefficient for ``target_speed`` and ``damping``
     (`tslip_mj.analysis.damping.default_damping`; tabulated for 3 to 10 m/s). (**) Walking: the angle of every
     touch-down (None: 69 deg, the angle of attack of spring-mass walking); running: the Raibert law's first angle
-    (None: the documented start's, Table I). ``raibert_gains`` is used only in running. `RaibertGains`,
+    (None: the documented start's, Table I). ``raibert_gains`` is used only in running. (***) Walking with a
+    `tslip_mj.controllers.walking.WalkingLawParams` (e.g. from `tslip_mj.analysis.walking_design.design_walking_law`):
+    every touch-down angle is the law's at the section before it (then ``touchdown_angle`` must be None), and
+    ``section_vp_angle`` is the law's VP angle there, for a policy (`BipedWalkingLawPolicy`). `RaibertGains`,
     `ApexState` and `SimConfig` are `tslip_mj.RaibertGains`, `tslip_mj.ApexState` and `tslip_mj.SimConfig`. The
     env pickles by these arguments (`gymnasium.utils.EzPickle`).
 
@@ -221,6 +228,7 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
         max_hip_torque: float = 300.0,
         touchdown_angle: float | None = None,
         raibert_gains: RaibertGains | None = None,
+        walking_law: WalkingLawParams | None = None,
         start_state: ApexState | None = None,
         frame_skip: int | None = None,
         speed_reward_weight: float = 1.0,
@@ -249,6 +257,7 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
             max_hip_torque=max_hip_torque,
             touchdown_angle=touchdown_angle,
             raibert_gains=raibert_gains,
+            walking_law=walking_law,
             start_state=start_state,
             frame_skip=frame_skip,
             speed_reward_weight=speed_reward_weight,
@@ -286,8 +295,18 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
         self.max_hip_torque = check_range("max_hip_torque", max_hip_torque, 0.0, 5000.0, "N m", low_open=True)
         if touchdown_angle is not None:
             touchdown_angle = check_range("touchdown_angle", touchdown_angle, THETA_TD_MIN, THETA_TD_MAX, "rad")
-        elif self.walking:
+        elif self.walking and walking_law is None:
             touchdown_angle = math.radians(WALK_TOUCHDOWN_DEG)
+        if walking_law is not None:
+            if not isinstance(walking_law, WalkingLawParams):
+                raise ValueError(f"walking_law = {walking_law!r} must be a controllers.walking.WalkingLawParams")
+            if not self.walking or touchdown_angle is not None:
+                raise ValueError(
+                    "walking_law sets every touch-down angle of walking: "
+                    "give it with gait 'walk' and no touchdown_angle"
+                )
+        self._walking_law = walking_law
+        self.section_vp_angle = math.nan  # the walking law's VP angle at the last section (rad)
         self._touchdown_angle = touchdown_angle  # None: running from the documented start's angle
         if raibert_gains is not None and not isinstance(raibert_gains, RaibertGains):
             raise ValueError(f"raibert_gains = {raibert_gains!r} must be a tslip_mj.RaibertGains or None")
@@ -401,7 +420,7 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
         sim.set_terrain(terrain)
         apex, theta_td = self._start_apex()
         if self.walking:
-            theta_td = self._touchdown_angle
+            theta_td = self._walking_touchdown(apex)
             self._section.start(sim, apex, theta_td)  # right leg in stance under the hip, left leg armed
         else:
             self._raibert = RaibertState(theta_td)
@@ -419,7 +438,7 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
         p, speed = self.sim.params, self.target_speed
         if self.walking:
             start = self._start_state or initial_guess(speed, self.theta_des, self._section)[0]
-            theta_td = self._touchdown_angle
+            theta_td = self._touchdown_angle if self._walking_law is None else self._walking_law.theta_td_ref
         else:
             documented, theta_td = documented_start(p, speed, self.theta_des)
             start = self._start_state or documented
@@ -510,12 +529,25 @@ class TSLIPBipedEnv(TSLIPEnvBase, utils.EzPickle):
         self._ended = bool(failure)
         return obs, reward, self.terminated, False, info
 
+    @property
+    def walking_law(self) -> WalkingLawParams | None:
+        """The law that sets walking's touch-down angles (None: the fixed angle of attack)."""
+        return self._walking_law
+
+    def _walking_touchdown(self, section: ApexState) -> float:
+        """Walking: the fixed angle of attack, or the walking law's angle at this section (its VP angle is kept in
+        `section_vp_angle`)."""
+        if self._walking_law is None:
+            return self._touchdown_angle
+        theta_td, self.section_vp_angle = walking_command(self._walking_law, section_state(section))
+        return theta_td
+
     def _next_touchdown(self) -> str:
         """At a section: set the next leg's touch-down angle (walking: fixed; running: the Raibert law) and check
         that its foot clears the ground."""
         sim = self.sim
         if self.walking:
-            theta_td = self._touchdown_angle
+            theta_td = self._walking_touchdown(sim.apex_state())
         else:
             theta_td = self._raibert.update(sim.apex_state(), self.target_speed, self._raibert_gains)
         self.theta_td = theta_td

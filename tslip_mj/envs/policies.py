@@ -161,3 +161,23 @@ class BipedVPPolicy:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         scale = self.env.max_hip_torque
         return np.array([min(max(tau / scale, -1.0), 1.0) for tau in self.torques()], dtype=np.float32)
+
+
+class BipedWalkingLawPolicy(BipedVPPolicy):
+    """The walking law's VP torques on the biped (`TSLIPBipedEnv` built with the same ``walking_law``): the env
+    sets every touch-down angle from the law at each section, and this policy points each stance leg's GRF at the
+    VP of the law's VP angle at that section (`env.section_vp_angle`). Stateless: the angle is the env's."""
+
+    def __init__(self, env, law) -> None:
+        from ..controllers.walking import WalkingLawParams
+
+        u = env.unwrapped
+        if not isinstance(u, TSLIPBipedEnv) or u.walking_law is not law or not isinstance(law, WalkingLawParams):
+            raise ValueError("BipedWalkingLawPolicy needs a walking TSLIPBipedEnv built with this walking_law")
+        super().__init__(env, VirtualPoint(law.r_vp, law.theta_vp_ref))
+        self.law = law
+
+    def torques(self) -> list[float]:
+        angle = self.env.section_vp_angle
+        self.vp = VirtualPoint(self.law.r_vp, angle if math.isfinite(angle) else self.law.theta_vp_ref)
+        return super().torques()
