@@ -212,6 +212,7 @@ def test_results_of_another_version_are_computed_again_unless_reused(study, tmp_
 
 def test_a_condition_does_not_depend_on_the_grid(tmp_path) -> None:
     assert ladder(0.6) == [0.2, 0.4, 0.6] and ladder(-0.25) == [-0.2, -0.25] and ladder(0.2) == [0.2]
+    assert ladder(0.25, 0.1) == [0.1, 0.2, 0.25]  # walking continues in steps of 0.1 m
     for root in ("a", "b"):
         (tmp_path / root / "damping").mkdir(parents=True)
     tuned = tune_task(SPEC, 5.0, str(tmp_path / "a"))

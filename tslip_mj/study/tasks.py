@@ -159,15 +159,16 @@ def _walking_orbit0(spec: StudySpec, speed: float):
 
 
 LADDER_STEP = 0.2  # m: the continuation in r_VP walks out from the r_VP = 0 orbit in steps of at most this
+WALK_LADDER_STEP = 0.1  # m: walking's (its orbits change faster with r_VP; the walking controller's stages)
 
 
-def ladder(r_vp: float) -> list[float]:
+def ladder(r_vp: float, step: float = LADDER_STEP) -> list[float]:
     """The radii a condition's orbit is continued along, from the r_VP = 0 orbit out to r_vp: the multiples of
-    LADDER_STEP below |r_vp| (with its sign), then r_vp. The path depends on r_vp alone, so a condition's result
+    `step` below |r_vp| (with its sign), then r_vp. The path depends on r_vp alone, so a condition's result
     does not depend on which other radii are in the grid."""
     sign = 1.0 if r_vp > 0 else -1.0
-    k = math.floor(abs(r_vp) / LADDER_STEP - 1e-9)  # the ladder points strictly inside |r_vp|
-    return [sign * round(i * LADDER_STEP, 10) for i in range(1, k + 1)] + [r_vp]
+    k = math.floor(abs(r_vp) / step - 1e-9)  # the ladder points strictly inside |r_vp|
+    return [sign * round(i * step, 10) for i in range(1, k + 1)] + [r_vp]
 
 
 def chain_task(
@@ -195,7 +196,7 @@ def chain_task(
         """The orbit (or, if it failed, its own start) of radius r, solved on demand."""
         if r in memo:
             return memo[r]
-        path = ladder(r)
+        path = ladder(r, WALK_LADDER_STEP if spec.walking else LADDER_STEP)
         prev = path[-2] if len(path) > 1 else 0.0
         guess = start_of(prev)
         done = storage.read_result(root_p, storage.condition_id(speed, r), hashes) if r in radii else None
