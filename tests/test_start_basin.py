@@ -102,6 +102,19 @@ def test_orbit_away_from_table_i_is_found_by_continuation(speed, r_vp, morpholog
     assert g.params == p and g.residual < ORBIT_TOL
 
 
+def test_a_continuation_that_meets_the_foot_clearance_edge_says_so():
+    """Off the grid at a small lean the gait family ends where the foot, set at its touch-down angle at the apex,
+    reaches the ground: the continuation stalls there and says so (the foot's height at the last orbit)."""
+    from tslip_mj.analysis.orbit import CLEARANCE_LIMIT, apex_clearance
+
+    p = TSLIPParams(m=90.78, J=4.87, k=13959.14, l0=0.88, r_hc=0.1, c=default_damping(5.01))
+    g = solve_orbit(p, 5.01, 0.4, -math.radians(4.1))
+    assert not g.ok
+    assert "the lean to s = " in g.reason and "mm above the ground at the apex" in g.reason, g.reason
+    edge = solve_orbit(p, 5.01, 0.4, -math.radians(8.5))  # a lean the continuation passed: a gait near the edge
+    assert edge.ok and 0.0 < apex_clearance(edge) < 10 * CLEARANCE_LIMIT
+
+
 def test_controller_json_says_what_reached_the_gait(capsys):
     """`tslip run --method controller --json`: the structure that ran, what its design knew, the switch rule, each
     attempt in order and whether the first one reached the gait."""

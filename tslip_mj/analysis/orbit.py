@@ -152,8 +152,9 @@ def solve_orbit(
     return _solve(params, speed, r_vp, theta_des, config, guess, controller, tol, max_iter, sec)
 
 
-CONTINUATION_MIN_STEP = 1.0 / 64  # the smallest step of the continuation parameter s in [0, 1]
-CONTINUATION_MAX_SOLVES = 24
+CONTINUATION_MIN_STEP = 1.0 / 64  # the smallest step of the continuation parameter s in [0, 1] of one leg
+CONTINUATION_MAX_SOLVES = 36  # over all three legs
+CLEARANCE_LIMIT = 1e-3  # m: a stall with the foot this close to the ground at the apex is the gait's edge
 
 
 def continued_orbit(
@@ -169,46 +170,81 @@ def continued_orbit(
     direct: Gait,
 ) -> Gait:
     """The orbit continued from the paper's condition nearest to it: Table I's morphology, the paper's lean and
-    r_VP = 0 at this speed, damping law and c (s = 0), moved to this condition (s = 1) along a straight line in
-    (m, J, k, l0, r_HC, theta_des, r_VP), each orbit warm-starting the next; the step in s grows after a solve and
-    halves after a failure. Used when the direct solve from `initial_guess` fails (`direct`, returned if the
-    continuation fails too). The gait's reason says that it was continued, and in how many solves."""
+    r_VP = 0 at this speed, damping law and c, moved to this condition in three legs, each a straight line in its
+    parameters with s from 0 to 1: the morphology (m, J, k, l0, r_HC), then r_VP, then the lean (at r_VP = 0 a
+    damped gait needs the paper's lean to be powered, so the lean moves last). Each orbit warm-starts the next; the
+    step in s grows after a solve and halves after a failure. Used when the direct solve from `initial_guess` fails
+    (`direct`, returned if the continuation fails too). The gait's reason says that it was continued, and in how
+    many solves; a stalled continuation says where, and whether the last orbit had its foot within
+    CLEARANCE_LIMIT of the ground at the apex (the edge of the gaits whose leg is set at the apex)."""
     base = TSLIPParams().replace(c=params.c, damping=params.damping, g=params.g)
     names = ("m", "J", "k", "l0", "r_hc")
     if all(getattr(base, n) == getattr(params, n) for n in names) and theta_des == DEFAULT_THETA_DES and r_vp == 0:
         return direct  # the start is the condition itself: nothing to continue from
 
-    def at(s: float):
+    def morphology(s: float):
         p = base.replace(**{n: getattr(base, n) + s * (getattr(params, n) - getattr(base, n)) for n in names})
-        return (p if s < 1.0 else params), DEFAULT_THETA_DES + s * (theta_des - DEFAULT_THETA_DES), s * r_vp
+        return (p if s < 1.0 else params), DEFAULT_THETA_DES, 0.0
 
-    p0, th0, _ = at(0.0)
+    def radius(s: float):
+        return params, DEFAULT_THETA_DES, s * r_vp
+
+    def lean(s: float):
+        return params, DEFAULT_THETA_DES + s * (theta_des - DEFAULT_THETA_DES), r_vp
+
+    p0, th0, _ = morphology(0.0)
     g = solve_orbit(p0, speed, 0.0, th0, config, section=section, tol=tol, max_iter=max_iter)
     solves, evaluations = 1, g.map_evaluations
     if not g.ok:
         return direct
-    s, ds = 0.0, 0.25
-    while s < 1.0 and solves < CONTINUATION_MAX_SOLVES:
-        s1 = min(1.0, s + ds)
-        p1, th1, r1 = at(s1)
-        vp = g.theta_vp if g.r_vp != 0.0 else (-th1 if r1 > 0 else 0.0)
-        ctrl = controller if s1 == 1.0 else None
-        g1 = _solve(p1, speed, r1, th1, config, (g.apex, g.theta_td, vp), ctrl, tol, max_iter, section)
-        solves += 1
-        evaluations += g1.map_evaluations
-        if g1.ok:
-            s, g, ds = s1, g1, min(2 * ds, 0.5)
-        elif ds / 2 < CONTINUATION_MIN_STEP:
-            break
-        else:
-            ds /= 2
-    if s < 1.0:
-        direct.reason += f"; continued from Table I to s = {s:.3g} of 1 in {solves} solves, then stalled"
-        return direct
+    legs = [("the morphology", morphology), ("r_VP", radius), ("the lean", lean)]
+    active = [leg for k, leg in enumerate(legs) if _moves(k, params, base, names, r_vp, theta_des)]
+    for n_leg, (what, at) in enumerate(active):
+        last = n_leg == len(active) - 1
+        s, ds = 0.0, 0.25
+        while s < 1.0 and solves < CONTINUATION_MAX_SOLVES:
+            s1 = min(1.0, s + ds)
+            p1, th1, r1 = at(s1)
+            vp = g.theta_vp if g.r_vp != 0.0 else (-th1 if r1 > 0 else 0.0)
+            ctrl = controller if (s1 == 1.0 and last) else None
+            g1 = _solve(p1, speed, r1, th1, config, (g.apex, g.theta_td, vp), ctrl, tol, max_iter, section)
+            solves += 1
+            evaluations += g1.map_evaluations
+            if g1.ok:
+                s, g, ds = s1, g1, min(2 * ds, 0.5)
+            elif ds / 2 < CONTINUATION_MIN_STEP:
+                break
+            else:
+                ds /= 2
+        if s < 1.0:
+            direct.reason += f"; continued from Table I: {what} to s = {s:.3g} of 1 in {solves} solves, then stalled"
+            edge = apex_clearance(g)
+            if edge < CLEARANCE_LIMIT:
+                direct.reason += (
+                    f" with the foot {edge * 1e3:.2g} mm above the ground at the apex (lean "
+                    f"{math.degrees(-g.theta_des):.3g} deg, r_VP {g.r_vp:+.3g} m): the edge of the gaits whose leg is "
+                    "set at its touch-down angle at the apex"
+                )
+            return direct
     g.map_evaluations = evaluations + direct.map_evaluations
-    note = f"continued from Table I (m, J, k, l0, r_HC, lean 10 deg, r_VP 0) in {solves} solves"
+    note = f"continued from Table I (m, J, k, l0, r_HC; then r_VP; then the lean from 10 deg) in {solves} solves"
     g.reason = f"{g.reason}; {note}" if g.reason else note
     return g
+
+
+def _moves(k: int, params, base, names, r_vp: float, theta_des: float) -> bool:
+    """Whether leg k of the continuation changes anything (0 morphology, 1 r_VP, 2 lean)."""
+    if k == 0:
+        return any(getattr(base, n) != getattr(params, n) for n in names)
+    return r_vp != 0.0 if k == 1 else theta_des != DEFAULT_THETA_DES
+
+
+def apex_clearance(g: Gait) -> float:
+    """Height of the foot above level ground at a running gait's apex, with the leg at its touch-down angle (m)."""
+    from ..core.kinematics import hip_position
+
+    p, a = g.params, g.apex
+    return hip_position(0.0, a.y, a.theta, p.r_hc)[1] - p.l0 * math.sin(g.theta_td)
 
 
 def _solve(params, speed, r_vp, theta_des, config, guess, controller, tol, max_iter, sec) -> Gait:
