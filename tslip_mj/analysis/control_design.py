@@ -211,6 +211,10 @@ TYPICAL_CLEARANCE = 0.005
 # The transient cost is taken of A/gamma (decay rate at least gamma), gamma between the smallest reachable
 # spectral radius rho_min and 1: gamma = rho_min + GAMMA_FRACTION*(1 - rho_min).
 GAMMA_FRACTION = 1.0
+PHASE1_RHO_CAP = 0.99
+"""Phase 1's gains keep its spectral radius at most this (when the box allows it): the transient cost alone may
+pick a barely excited mode of 0.995 (a speed error decaying over ~1000 steps, seen with the linear damper), which
+the settle rule then waits for (`design.SETTLE_SWITCH_TOL` is made for rho up to 0.99)."""
 
 
 def discrete_lyapunov(a: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -326,7 +330,13 @@ def choose_phase1_gains(
     if objective == "cost":
         gamma = rho_min + GAMMA_FRACTION * (1.0 - rho_min)
         Q = cost_weights(typ, crow)
-        f = lambda x: _transient_cost(phase1_closed_loop(orb, _Gains(*x)) / gamma, typ, Q)  # noqa: E731
+        cap = PHASE1_RHO_CAP if rho_min < PHASE1_RHO_CAP else 1.0
+
+        def f(x) -> float:
+            A = phase1_closed_loop(orb, _Gains(*x))
+            rho = spectral_radius(A)
+            return _transient_cost(A / gamma, typ, Q) if rho <= cap else 1e6 + rho
+
         _, x = _minimise(f, [box[k] for k in keys], seed)
     g = _raibert(x)
     return g, spectral_radius(phase1_closed_loop(orb, g)), rho_min

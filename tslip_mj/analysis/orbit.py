@@ -153,7 +153,7 @@ def solve_orbit(
 
 
 CONTINUATION_MIN_STEP = 1.0 / 64  # the smallest step of the continuation parameter s in [0, 1] of one leg
-CONTINUATION_MAX_SOLVES = 36  # over all three legs
+CONTINUATION_MAX_SOLVES = 24  # per path
 CLEARANCE_LIMIT = 1e-3  # m: a stall with the foot this close to the ground at the apex is the gait's edge
 
 
@@ -170,10 +170,11 @@ def continued_orbit(
     direct: Gait,
 ) -> Gait:
     """The orbit continued from the paper's condition nearest to it: Table I's morphology, the paper's lean and
-    r_VP = 0 at this speed, damping law and c, moved to this condition in three legs, each a straight line in its
-    parameters with s from 0 to 1: the morphology (m, J, k, l0, r_HC), then r_VP, then the lean (at r_VP = 0 a
-    damped gait needs the paper's lean to be powered, so the lean moves last). Each orbit warm-starts the next; the
-    step in s grows after a solve and halves after a failure. Used when the direct solve from `initial_guess` fails
+    r_VP = 0 at this speed, damping law and c, moved to this condition along a straight line in (m, J, k, l0, r_HC,
+    lean, r_VP) with s from 0 to 1; where that stalls, again in three legs, each a straight line in its parameters:
+    the morphology, then r_VP, then the lean (at r_VP = 0 a damped gait needs the paper's lean to be powered, so
+    the lean moves last). Each orbit warm-starts the next; the step in s grows after a solve and halves after a
+    failure. Used when the direct solve from `initial_guess` fails
     (`direct`, returned if the continuation fails too). The gait's reason says that it was continued, and in how
     many solves; a stalled continuation says where, and whether the last orbit had its foot within
     CLEARANCE_LIMIT of the ground at the apex (the edge of the gaits whose leg is set at the apex)."""
@@ -197,12 +198,38 @@ def continued_orbit(
     solves, evaluations = 1, g.map_evaluations
     if not g.ok:
         return direct
+
+    def straight(s: float):
+        p = morphology(s)[0]
+        return p, DEFAULT_THETA_DES + s * (theta_des - DEFAULT_THETA_DES), s * r_vp
+
     legs = [("the morphology", morphology), ("r_VP", radius), ("the lean", lean)]
-    active = [leg for k, leg in enumerate(legs) if _moves(k, params, base, names, r_vp, theta_des)]
-    for n_leg, (what, at) in enumerate(active):
-        last = n_leg == len(active) - 1
+    paths = [
+        ("all at once", [("the straight line", straight)]),
+        ("in legs", [leg for k, leg in enumerate(legs) if _moves(k, params, base, names, r_vp, theta_des)]),
+    ]
+    g0, tried = g, []
+    for name, path in paths:
+        got, solves, ev, why = _continue(path, g0, speed, config, controller, tol, max_iter, section, solves)
+        evaluations += ev
+        if got is not None:
+            got.map_evaluations = evaluations + direct.map_evaluations
+            note = f"continued from Table I ({name}: {', '.join(w for w, _ in path)}) in {solves} solves"
+            got.reason = f"{got.reason}; {note}" if got.reason else note
+            return got
+        tried.append(f"{name}: {why}")
+    direct.reason += "; continued from Table I " + "; ".join(tried)
+    return direct
+
+
+def _continue(path, g: Gait, speed, config, controller, tol, max_iter, section, solves: int):
+    """Follow the legs of one continuation path from orbit g; (the orbit or None, solves so far, map evaluations,
+    why it stalled)."""
+    evaluations, budget = 0, solves + CONTINUATION_MAX_SOLVES
+    for n_leg, (what, at) in enumerate(path):
+        last = n_leg == len(path) - 1
         s, ds = 0.0, 0.25
-        while s < 1.0 and solves < CONTINUATION_MAX_SOLVES:
+        while s < 1.0 and solves < budget:
             s1 = min(1.0, s + ds)
             p1, th1, r1 = at(s1)
             vp = g.theta_vp if g.r_vp != 0.0 else (-th1 if r1 > 0 else 0.0)
@@ -217,19 +244,16 @@ def continued_orbit(
             else:
                 ds /= 2
         if s < 1.0:
-            direct.reason += f"; continued from Table I: {what} to s = {s:.3g} of 1 in {solves} solves, then stalled"
+            why = f"{what} to s = {s:.3g} of 1 in {solves} solves, then stalled"
             edge = apex_clearance(g)
             if edge < CLEARANCE_LIMIT:
-                direct.reason += (
+                why += (
                     f" with the foot {edge * 1e3:.2g} mm above the ground at the apex (lean "
                     f"{math.degrees(-g.theta_des):.3g} deg, r_VP {g.r_vp:+.3g} m): the edge of the gaits whose leg is "
                     "set at its touch-down angle at the apex"
                 )
-            return direct
-    g.map_evaluations = evaluations + direct.map_evaluations
-    note = f"continued from Table I (m, J, k, l0, r_HC; then r_VP; then the lean from 10 deg) in {solves} solves"
-    g.reason = f"{g.reason}; {note}" if g.reason else note
-    return g
+            return None, solves, evaluations, why
+    return g, solves, evaluations, ""
 
 
 def _moves(k: int, params, base, names, r_vp: float, theta_des: float) -> bool:
