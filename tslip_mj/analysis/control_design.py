@@ -212,9 +212,10 @@ TYPICAL_CLEARANCE = 0.005
 # spectral radius rho_min and 1: gamma = rho_min + GAMMA_FRACTION*(1 - rho_min).
 GAMMA_FRACTION = 1.0
 PHASE1_RHO_CAP = 0.99
-"""Phase 1's gains keep its spectral radius at most this (when the box allows it): the transient cost alone may
-pick a barely excited mode of 0.995 (a speed error decaying over ~1000 steps, seen with the linear damper), which
-the settle rule then waits for (`design.SETTLE_SWITCH_TOL` is made for rho up to 0.99)."""
+"""Phase 1's gains: where the transient cost's optimum has a spectral radius above this and the box has gains below
+it, the cost is minimised again among the gains with at most this radius (the cost alone picked a barely excited
+0.995 mode with the linear damper, a speed error decaying over ~1000 steps, which the settle rule then waits for;
+`design.SETTLE_SWITCH_TOL` is made for rho up to 0.99). Where the optimum is below it, nothing changes."""
 
 
 def discrete_lyapunov(a: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -327,17 +328,23 @@ def choose_phase1_gains(
     crow = clearance_row(n, orb.z[2], orb.z[4], params.l0, params.r_hc)
     fr = lambda x: spectral_radius(phase1_closed_loop(orb, _Gains(*x)))  # noqa: E731
     rho_min, x = _minimise(fr, [box[k] for k in keys], seed)
+    x_rho = x
     if objective == "cost":
         gamma = rho_min + GAMMA_FRACTION * (1.0 - rho_min)
         Q = cost_weights(typ, crow)
-        cap = PHASE1_RHO_CAP if rho_min < PHASE1_RHO_CAP else 1.0
-
-        def f(x) -> float:
-            A = phase1_closed_loop(orb, _Gains(*x))
-            rho = spectral_radius(A)
-            return _transient_cost(A / gamma, typ, Q) if rho <= cap else 1e6 + rho
-
+        f = lambda x: _transient_cost(phase1_closed_loop(orb, _Gains(*x)) / gamma, typ, Q)  # noqa: E731
         _, x = _minimise(f, [box[k] for k in keys], seed)
+        rho = spectral_radius(phase1_closed_loop(orb, _Gains(*x)))
+        if rho > PHASE1_RHO_CAP > rho_min:  # a slow loop where a faster one exists: the cost within the cap
+
+            def f_cap(x) -> float:
+                A = phase1_closed_loop(orb, _Gains(*x))
+                r = spectral_radius(A)
+                return _transient_cost(A / gamma, typ, Q) if r <= PHASE1_RHO_CAP else 1e6 + r
+
+            _, x = _minimise(f_cap, [box[k] for k in keys], seed)
+            if spectral_radius(phase1_closed_loop(orb, _Gains(*x))) > PHASE1_RHO_CAP:  # the search missed it
+                x = x_rho
     g = _raibert(x)
     return g, spectral_radius(phase1_closed_loop(orb, g)), rho_min
 

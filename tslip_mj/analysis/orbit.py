@@ -153,7 +153,7 @@ def solve_orbit(
 
 
 CONTINUATION_MIN_STEP = 1.0 / 64  # the smallest step of the continuation parameter s in [0, 1] of one leg
-CONTINUATION_MAX_SOLVES = 24  # per path
+CONTINUATION_MAX_SOLVES = 40  # per path
 CLEARANCE_LIMIT = 1e-3  # m: a stall with the foot this close to the ground at the apex is the gait's edge
 
 

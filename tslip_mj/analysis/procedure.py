@@ -130,7 +130,7 @@ def run_paper_procedure(
                     "variant": att.phase2.variant,
                     "mode": att.mode,
                     "status": Status.NOT_CONVERGED,
-                    "reason": "no stable phase-1 stage",
+                    "reason": "no stable phase-1 stage (no PID rung's loop made stable by the gain search)",
                     "steps": [],
                 }  # fmt: skip
             )
@@ -173,6 +173,9 @@ def run_paper_procedure(
             "theta_dot_deg_s": abs(math.degrees(gait.apex.theta_dot - z.apex.theta_dot)),
         }
         break
+    if not gait.ok and not gait.reason:  # no attempt ran a step: say why each did not
+        why = sorted({a["reason"] for a in out.attempts if a.get("reason")})
+        gait.reason = "no attempt ran: " + ("; ".join(why) if why else "every attempt repeated an earlier one")
     out.seconds["total"] = time.perf_counter() - t0
     gait.procedure = describe(out, start)
     return out
