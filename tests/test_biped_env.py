@@ -417,6 +417,7 @@ BAD_KWARGS = [
         "max_hip_torque = 300.0 N m exceeds the model's saturation sim_config.tau_max = 100 N m",
     ),
     ({"touchdown_angle": 2.0}, "touchdown_angle = 2.0 rad is out of range: allowed [0.523599, 1.5708] rad"),
+    ({"walking_law": 3}, "walking_law = 3 must be a controllers.walking.WalkingLawParams"),
     ({"raibert_gains": (0.0, 0.0, 0.0)}, "raibert_gains = (0.0, 0.0, 0.0) must be a tslip_mj.RaibertGains or None"),
     (
         {"start_state": (1.07, 1.1, 0.0, 0.5)},
