@@ -167,3 +167,56 @@ def test_controller_reaches_the_orbit(speed, r_vp):
     assert phases[0] == "vp_pid" and phases[-1] == "converged"
     if r_vp != 0.0:
         assert "vp_adapt" in phases
+
+
+# a phase-1 orbit of the linear damper off the grid (6.6 m/s, r_VP +0.2, lean 13.3 deg, m 70 kg, J 3.59 kg m^2,
+# k 19.3 kN/m, l0 1.236 m, r_HC 0.102 m, c 37.7 N s/m; PID 2400/240), as the design solved it: its apex state and
+# touch-down angle, and the Jacobian of its return map
+SLOW_PHASE1_Z = [1.4661041641537746, 6.6016, -0.2612237337420335, -0.06440064164748256, 1.1509331624839012, 0.0]
+SLOW_PHASE1_J = [
+    [0.6073207041712436, -0.1350129967825353, 0.05098415467585937, 0.01763146395550308, -3.461274829974492, 0.0],
+    [0.45054864372673364, 1.185943925285926, -0.45721856967162466, -0.14805538963713616, 4.9548341114480365, 0.0],
+    [
+        -0.061880014751158896,
+        -0.0011656148268812672,
+        -0.2716692191762071,
+        -0.06474728679595199,
+        0.20354899166186158,
+        0.0,
+    ],
+    [-0.06843091812647195, 0.0029387053207541314, -1.9237400659746773, -0.45771509549000217, 0.9343643721446138, 0.0],
+    [-0.029220677683072793, -0.002518265984630119, 0.4821077855543532, 0.06662624219000435, -0.00600648322746089, 0.0],
+    [
+        0.0018868395021322953,
+        0.0003108503508850863,
+        -0.07690715912917791,
+        -0.01802550461198725,
+        0.011370653770761616,
+        1.0000000000001328,
+    ],
+]
+
+
+def test_phase1_gains_keep_the_loop_faster_than_the_cap_where_the_box_allows(monkeypatch) -> None:
+    """The transient cost alone picks a barely excited 0.995 mode here (phase 1 then never settles); the design
+    minimises it again within the cap, and only there."""
+    from tslip_mj.controllers.pid import PIDGains
+
+    from tslip_mj.analysis import control_design as cd
+    from tslip_mj.core.params import TSLIPParams
+
+    p = TSLIPParams(m=69.9941, J=3.5864, k=19263.7233, l0=1.2361, r_hc=0.1016, c=37.745712, damping="linear")
+    orb = cd.Phase1Orbit(
+        True,
+        "",
+        PIDGains(2400.0, 240.0, 0.0),
+        0.2327588543752158,
+        np.array(SLOW_PHASE1_Z),
+        None,
+        np.array(SLOW_PHASE1_J),
+    )
+    g, rho, rho_min = cd.choose_phase1_gains(orb, p)
+    assert rho_min < 0.9 and rho <= cd.PHASE1_RHO_CAP + 1e-12
+    monkeypatch.setattr(cd, "PHASE1_RHO_CAP", 1.0)  # the cost alone
+    g_free, rho_free, _ = cd.choose_phase1_gains(orb, p)
+    assert rho_free > 0.99 and abs(g_free.k_xdot0) < abs(g.k_xdot0)
