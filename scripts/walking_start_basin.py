@@ -15,7 +15,7 @@ from scipy.stats import qmc
 from tslip_mj.controllers.walking import WalkingController
 
 from tslip_mj.analysis.loop import Run, drive
-from tslip_mj.analysis.walking_design import WALK, design_walking_law, walking_orbits
+from tslip_mj.analysis.walking_design import WALK, walking_orbits, walking_stages
 from tslip_mj.core.params import TSLIPParams
 from tslip_mj.core.sim import Simulation
 
@@ -35,7 +35,7 @@ def main() -> None:
     chain = walking_orbits(p, a.speed, a.r_vp, 0.0, math.radians(a.attack_deg), None)
     if not chain[-1].ok:
         raise SystemExit(f"no walking orbit at {a.speed} m/s, r_VP {a.r_vp:+g} m: {chain[-1].reason}")
-    stages = tuple(design_walking_law(g)[0] for g in chain[1:]) or (design_walking_law(chain[0])[0],)
+    stages = walking_stages(chain)
     neutral = chain[0].apex
     box = np.array([0.05, 0.2 * a.speed, math.radians(10.0), math.radians(60.0)]) * a.scale
     outcomes = []

@@ -58,6 +58,16 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, q_scale, r_scale) -> np.ndarray:
     return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
 
 
+def closed_loop_multipliers(J: np.ndarray, r_vp: float, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(closed-loop, open-loop) multipliers of the walking law with gain K (2 x 5) at a map with Jacobian J, over
+    the states the law acts on (with the VP at the CoM: (y, xdot, y_dot) and the touch-down row)."""
+    A, B = linear_model(J, r_vp)
+    if r_vp == 0.0:
+        keep = NEUTRAL_KEEP
+        A, B, K = A[np.ix_(keep, keep)], B[keep], K[:1, keep]
+    return np.linalg.eigvals(A - B @ K), np.linalg.eigvals(A)
+
+
 def walking_gain(J: np.ndarray, r_vp: float) -> tuple[np.ndarray, np.ndarray]:
     """The law's gain K (2 x 5: rows theta_td, theta_vp; zeros where a row or column does not act) and the
     closed-loop multipliers (eigenvalues of A - B K over the states the law acts on)."""
@@ -65,13 +75,11 @@ def walking_gain(J: np.ndarray, r_vp: float) -> tuple[np.ndarray, np.ndarray]:
     K = np.zeros((2, 5))
     if r_vp == 0.0:
         keep = NEUTRAL_KEEP
-        A, B = A[np.ix_(keep, keep)], B[keep]
-        k = lqr_gain(A, B, [WALK_STATE_SCALE[i] for i in keep], WALK_INPUT_SCALE[:1])
+        k = lqr_gain(A[np.ix_(keep, keep)], B[keep], [WALK_STATE_SCALE[i] for i in keep], WALK_INPUT_SCALE[:1])
         K[0, keep] = k[0]
-        return K, np.linalg.eigvals(A - B @ k)
-    k = lqr_gain(A, B, WALK_STATE_SCALE, WALK_INPUT_SCALE)
-    K[:] = k
-    return K, np.linalg.eigvals(A - B @ k)
+    else:
+        K[:] = lqr_gain(A, B, WALK_STATE_SCALE, WALK_INPUT_SCALE)
+    return K, closed_loop_multipliers(J, r_vp, K)[0]
 
 
 def design_walking_law(orbit: Gait) -> tuple[WalkingLawParams, np.ndarray]:
@@ -150,6 +158,12 @@ def walking_orbits(
     return chain
 
 
+def walking_stages(chain: list[Gait]) -> tuple[WalkingLawParams, ...]:
+    """The laws the run follows along a chain of `walking_orbits`: one per orbit past the neutral one (which is the
+    start), the last the condition's; with the VP at the CoM the neutral orbit's own law."""
+    return tuple(design_walking_law(g)[0] for g in (chain[1:] or chain[:1]))
+
+
 def run_walking_controller(
     params: TSLIPParams,
     speed: float,
@@ -171,8 +185,7 @@ def run_walking_controller(
         gait.reason = f"the design found no walking orbit: {orbit.reason}"
         return gait
     law, mult = design_walking_law(orbit)
-    # the run follows the chain: a stage per orbit past the neutral one (which is the start), the last the condition's
-    stages = tuple(design_walking_law(g)[0] for g in chain[1:-1]) + (law,)
+    stages = walking_stages(chain)  # its last law is `law`
     start = neutral.apex  # the documented start: the walking gait with the VP at the CoM (on the orbit at r_VP = 0)
     run = Run(Simulation(params, config, WALK.model, WALK.gait), WalkingController(stages), start, section=WALK)
     run.keep_history = True
@@ -203,15 +216,7 @@ def run_walking_controller(
     J = return_map_jacobian(pmap, z)
     if J is not None:
         gait.jacobian = J
-        A, B = linear_model(J, r_vp)
-        K = np.array(law.gain)
-        if r_vp == 0.0:
-            keep = NEUTRAL_KEEP
-            gait.floquet = np.linalg.eigvals(A[np.ix_(keep, keep)] - B[keep] @ K[:1, keep])
-            gait.floquet_open_loop = np.linalg.eigvals(A[np.ix_(keep, keep)])
-        else:
-            gait.floquet = np.linalg.eigvals(A - B @ K)
-            gait.floquet_open_loop = np.linalg.eigvals(A)
+        gait.floquet, gait.floquet_open_loop = closed_loop_multipliers(J, r_vp, np.array(law.gain))
     gait.map_evaluations += pmap.evaluations
     gait.procedure["distance_to_orbit"] = _distance(gait, orbit)
     return gait
