@@ -83,21 +83,51 @@ def spectral_radius(A: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
+def _gain_candidates(ctrl: PaperControllerParams, walking: bool) -> np.ndarray:
+    """The grid's gain sets (k_vp, k_xdot0, k_xdot, k_y), one per row, in the order of the nested loops over
+    k_vp, k_xdot0, k_xdot, k_y (the first of equal spectral radii wins, as in a loop over them)."""
+    raibert = GAIN_GRID if not walking else {"k_xdot0": (0.0,), "k_xdot": (0.0,), "k_y": (0.0,)}
+    k_vps = GAIN_GRID["k_vp"] if ctrl.r_vp != 0.0 else (ctrl.k_vp,)
+    return np.array(
+        [(k_vp, kx0, kx, ky) for k_vp in k_vps for kx0 in raibert["k_xdot0"] for kx in raibert["k_xdot"]
+         for ky in raibert["k_y"]]
+    )  # fmt: skip
+
+
+def closed_loops(J: np.ndarray, r_vp: float, gains: np.ndarray, walking: bool = False) -> np.ndarray:
+    """`closed_loop_matrix` of every gain set (rows of `gains`: k_vp, k_xdot0, k_xdot, k_y) as one stack: the
+    same arithmetic, element by element, as the matrix of each set on its own."""
+    k_vp, kx0, kx, ky = gains.T
+    m = gains.shape[0]
+    n = J.shape[1]
+    A = np.zeros((m, n, n))
+    A[:, :4] = J[:4]
+    row = (kx0 + kx)[:, None] * J[1] + ky[:, None] * J[0]  # `raibert_row`
+    row[:, 4] += 1.0
+    row[:, 1] -= kx
+    row[:, 0] -= ky
+    A[:, 4] = row
+    if r_vp != 0.0 and n > (6 if walking else 5):
+        A[:, 5] = (k_vp * math.copysign(1.0, r_vp))[:, None] * J[4]
+        A[:, 5, 5] += 1.0
+    if walking:
+        A[:, n - 1] = J[5]
+        keep = [i for i in range(n) if i != 4]
+        return A[:, keep][:, :, keep]
+    return A
+
+
 def stabilising_gains(
     J: np.ndarray, ctrl: PaperControllerParams, walking: bool = False
 ) -> tuple[PaperControllerParams, float]:
     """The gains of the grid that minimise the closed-loop spectral radius at an orbit with Jacobian J.
 
-    Returns the controller parameters with those gains and the spectral radius (< 1: locally stable).
+    Returns the controller parameters with those gains and the spectral radius (< 1: locally stable). All the
+    grid's closed loops are built and their eigenvalues found as one stack (`closed_loops`); the choice equals a
+    loop over the grid with `closed_loop_matrix` (tested).
     """
-    best = (math.inf, ctrl)
-    raibert = GAIN_GRID if not walking else {"k_xdot0": (0.0,), "k_xdot": (0.0,), "k_y": (0.0,)}
-    for k_vp in GAIN_GRID["k_vp"] if ctrl.r_vp != 0.0 else (ctrl.k_vp,):
-        for kx0 in raibert["k_xdot0"]:
-            for kx in raibert["k_xdot"]:
-                for ky in raibert["k_y"]:
-                    cand = dataclasses.replace(ctrl, k_vp=k_vp, raibert_adapt=RaibertGains(kx0, kx, ky))
-                    rho = spectral_radius(closed_loop_matrix(J, cand, walking))
-                    if rho < best[0]:
-                        best = (rho, cand)
-    return best[1], best[0]
+    gains = _gain_candidates(ctrl, walking)
+    rho = np.max(np.abs(np.linalg.eigvals(closed_loops(J, ctrl.r_vp, gains, walking))), axis=1)
+    best = int(np.argmin(rho))  # the first of equal radii, as the loop's strict < keeps it
+    k_vp, kx0, kx, ky = (float(x) for x in gains[best])
+    return dataclasses.replace(ctrl, k_vp=k_vp, raibert_adapt=RaibertGains(kx0, kx, ky)), float(rho[best])

@@ -239,12 +239,10 @@ def spec_from_toml(path: Path) -> StudySpec:
         raise ValueError(f"{where}: [grid] {e}") from None
 
 
-def provenance(config: SimConfig) -> dict:
-    """Who computed a result: package, git commit and MuJoCo versions, the timestep and integrator."""
-    import mujoco
-
-    from .. import __version__
-
+@functools.cache
+def git_commit() -> str:
+    """`git describe` of the package's checkout ('unknown' outside one), asked once per process: the sources a
+    process runs are those it imported when it started."""
     try:
         commit = subprocess.run(
             ["git", "describe", "--always", "--dirty", "--abbrev=12"],
@@ -255,9 +253,18 @@ def provenance(config: SimConfig) -> dict:
         ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         commit = ""
+    return commit or "unknown"
+
+
+def provenance(config: SimConfig) -> dict:
+    """Who computed a result: package, git commit and MuJoCo versions, the timestep and integrator."""
+    import mujoco
+
+    from .. import __version__
+
     return {
         "package_version": __version__,
-        "git_commit": commit or "unknown",
+        "git_commit": git_commit(),
         "mujoco_version": mujoco.__version__,
         "timestep": config.timestep,
         "integrator": config.integrator,
