@@ -28,7 +28,7 @@ from tslip_mj.core.params import SimConfig, TSLIPParams
 from tslip_mj.core.sim import Simulation
 from tslip_mj.core.status import Status
 from tslip_mj.fileio import FolderLock, replace_dir, write_atomic
-from tslip_mj.study import storage
+from tslip_mj.study import storage, tables
 from tslip_mj.study.spec import spec_from_toml
 from tslip_mj.study.tasks import chain_task, ladder, tune_task
 
@@ -182,7 +182,7 @@ def test_a_truncated_table_gives_a_clear_error(study, tmp_path, capsys) -> None:
     for command in ("figures", "report"):
         code, _, err = cli(capsys, command, str(out))
         assert code == 2 and "results.csv: line 3 is cut off or has extra cells; rerun `tslip study`" in err, err
-    (out / "results.csv").write_text(",".join(storage.TABLE_COLUMNS) + "\n")
+    (out / "results.csv").write_text(",".join(tables.TABLE_COLUMNS) + "\n")
     code, _, err = cli(capsys, "report", str(out))
     assert code == 2 and "results.csv: the table has no rows" in err, err
     code, _, err = cli(capsys, "figures", str(out / "results.csv"))

@@ -14,7 +14,7 @@ import pytest
 from tslip_mj import StudySpec, fileio, read_table, run_study
 from tslip_mj.cli import main
 from tslip_mj.core.params import SimConfig
-from tslip_mj.study import robust_table, runner, storage, tasks
+from tslip_mj.study import robust_table, runner, storage, tables, tasks
 from tslip_mj.study import spec as spec_module
 
 FAST = SimConfig(timestep=1e-3)
@@ -108,7 +108,7 @@ def test_a_results_table_that_is_not_utf8_names_the_file_and_the_fix(study, tmp_
 def test_the_results_table_names_each_column_once(study):
     with open(study / "results.csv", newline="") as f:
         header = next(csv.reader(f))
-    assert len(header) == len(set(header)) == len(storage.TABLE_COLUMNS)
+    assert len(header) == len(set(header)) == len(tables.TABLE_COLUMNS)
     rows = read_table(study / "results.csv")
     rec = json.loads((study / COND).read_text())
     row = next(r for r in rows if r["condition_id"] == "v05.00_r-0.200")

@@ -53,7 +53,7 @@ _API = {
     "gait_record": "tslip_mj.analysis.records",
     "StudySpec": "tslip_mj.study.spec",
     "run_study": "tslip_mj.study.runner",
-    "read_table": "tslip_mj.study.storage",
+    "read_table": "tslip_mj.study.tables",
 }
 
 __all__ = [
@@ -125,7 +125,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .core.terrain import Terrain
     from .study.runner import run_study
     from .study.spec import StudySpec
-    from .study.storage import read_table
+    from .study.tables import read_table
 
 
 def __getattr__(name: str):

@@ -15,7 +15,8 @@ import math
 from pathlib import Path
 
 from .. import fileio
-from .storage import _read_csv, _write_csv, read_keyed
+from .storage import read_keyed
+from .tables import read_csv, write_csv
 
 CONTROLLER_DIR = "controller"
 CONTROLLER_TABLE_FILE = "controller.csv"
@@ -88,12 +89,12 @@ def write_controller_table(path: Path, records) -> Path:
     for rec in records:
         row = controller_row(rec)
         rows.append({k: ("" if v is None else v) for k, v in row.items()})
-    return _write_csv(Path(path), CONTROLLER_COLUMNS, rows)
+    return write_csv(Path(path), CONTROLLER_COLUMNS, rows)
 
 
 def read_controller_table(path: Path) -> list[dict]:
     rebuild = "rerun `tslip study --controller` on its folder to rebuild it (finished runs are reused)"
-    return _read_csv(Path(path), CONTROLLER_KINDS, "a controller table", rebuild)
+    return read_csv(Path(path), CONTROLLER_KINDS, "a controller table", rebuild)
 
 
 def summary(rows: list[dict]) -> dict[str, dict]:

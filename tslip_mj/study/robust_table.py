@@ -7,7 +7,8 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from . import schema
-from .storage import _read_csv, _write_csv, read_keyed
+from .storage import read_keyed
+from .tables import read_csv, write_csv
 
 ROBUST_DIR = "robust"
 ROBUST_TABLE_FILE = "robustness.csv"
@@ -82,10 +83,10 @@ def robust_row(rec: dict) -> dict:
 
 def write_robust_table(path: Path, records: Iterable[dict]) -> Path:
     """robustness.csv: one row per condition's robustness result ('' marks no value)."""
-    return _write_csv(Path(path), ROBUST_COLUMNS, (robust_row(rec) for rec in records))
+    return write_csv(Path(path), ROBUST_COLUMNS, (robust_row(rec) for rec in records))
 
 
 def read_robust_table(path: Path) -> list[dict]:
     """robustness.csv back as dicts (numbers as floats, True/False as bools, '' as None); ValueError naming the
     file when it is not such a table."""
-    return _read_csv(Path(path), ROBUST_KINDS, "a robustness table", "rerun `tslip study --robust` to rebuild it")
+    return read_csv(Path(path), ROBUST_KINDS, "a robustness table", "rerun `tslip study --robust` to rebuild it")

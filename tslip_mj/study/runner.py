@@ -22,7 +22,7 @@ from pathlib import Path
 
 from .. import fileio
 from ..core.status import Status
-from . import robust_table, schema, storage
+from . import robust_table, schema, storage, tables
 from .layout import check_out
 from .spec import CODE_KEYS, RobustOptions, StudySpec, provenance
 from .tasks import EXTRAS, EXTRAS_SPEED, chain_task, extras_id, extras_task, robust_key, robust_task, tune_task
@@ -361,7 +361,7 @@ def _run_locked(spec, out, executor, progress, extras, reuse_stale) -> Path:
         bar.close()
     for e in errors:
         print(f"tslip study: {e}", file=sys.stderr)
-    return storage.write_table(out / storage.TABLE_FILE, table_records(out, spec, conditions, hashes, finished))
+    return tables.write_table(out / storage.TABLE_FILE, table_records(out, spec, conditions, hashes, finished))
 
 
 def damping_problem(root: Path, speed: float, hashes: tuple[str, ...], on_problem) -> None:

@@ -4,7 +4,7 @@
 `steady_step.npz`), evaluates every claim and writes `root/report.md` and `root/report.html`.
 
 Every claim has one evaluator (`claims.CLAIMS`), a pure function of the table rows (dicts as
-`tslip_mj.study.storage.read_table` returns them, plus the series-derived columns of `rows.SERIES_COLUMNS` that
+`tslip_mj.study.tables.read_table` returns them, plus the series-derived columns of `rows.SERIES_COLUMNS` that
 `rows.augment_rows` adds). Each returns a `Claim`: the paper's number, ours, how many conditions (or curves)
 agree, and the verdict PASS (all), PARTLY (some), FAIL (none) or N/A (no data).
 

@@ -1,7 +1,7 @@
 """The rows the claims read: the study table's, plus columns taken from each condition's saved series, and the
 small selections and number formats that every evaluator and reading shares.
 
-A row is a dict as `tslip_mj.study.storage.read_table` returns it (floats, strings, None for no value) with the
+A row is a dict as `tslip_mj.study.tables.read_table` returns it (floats, strings, None for no value) with the
 columns of SERIES_COLUMNS added by `augment_rows`.
 """
 

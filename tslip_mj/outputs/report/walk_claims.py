@@ -2,7 +2,7 @@
 spring-mass walking (double-humped vertical GRF, double support), the trunk's excursion against the human range,
 the energy bookkeeping of the undamped gait and the local stability of its orbits.
 
-Each evaluator is a pure function of the table rows (`tslip_mj.study.storage.read_table`), counts conditions
+Each evaluator is a pure function of the table rows (`tslip_mj.study.tables.read_table`), counts conditions
 with a gait (status ok and a value in the columns it reads) and returns a `Claim`; the grid's conditions without
 a gait are named by the report, not counted here.
 """
