@@ -6,7 +6,7 @@ import math
 import pytest
 from tslip_mj.controllers import ApexState, PIDGains, RaibertGains
 from tslip_mj.controllers.protocol import StepReport
-from tslip_mj.controllers.two_phase import Phase1Stage, TwoPhaseController, TwoPhaseParams
+from tslip_mj.controllers.two_phase import TD_CLEARANCE, Phase1Stage, TwoPhaseController, TwoPhaseParams
 
 from tslip_mj.analysis import control_design as cd
 from tslip_mj.analysis.damping import default_damping
@@ -51,6 +51,25 @@ def test_touchdown_angle_keeps_the_foot_above_the_ground():
     hip_y = low.y - 0.1 * math.cos(TD)
     assert hip_y - math.sin(td) == pytest.approx(pc.params.clearance)
     assert pc.limited_steps == 1
+
+
+def test_clearance_limit_leaves_an_orbit_with_a_low_foot_alone():
+    """At 4 m/s, r_VP = -0.6 the orbit's foot is 8.3 mm above the ground at the apex, below the 1 cm limit: the
+    design's limit (half the orbit's clearance there) must not flatten the orbit's own touch-down angle."""
+    from tslip_mj.analysis.design import startup_clearance
+    from tslip_mj.analysis.orbit import apex_clearance
+
+    g = solve_orbit(TSLIPParams(c=default_damping(4.0)), 4.0, -0.6)
+    assert g.ok, g.reason
+    assert apex_clearance(g) < TD_CLEARANCE  # the case the 1 cm limit got wrong
+    assert startup_clearance(g) == pytest.approx(0.5 * apex_clearance(g))
+    for clearance, acts in ((startup_clearance(g), False), (TD_CLEARANCE, True)):
+        pc = _controller(leg_l0=1.0, leg_r_hc=0.1, td_rate_max=None, clearance=clearance)
+        pc.raibert.theta_td = g.theta_td
+        pc._limit_touchdown(g.apex, g.theta_td)  # the Raibert law's angle at the orbit is the orbit's
+        assert (pc.theta_td < g.theta_td) == acts and pc.limited_steps == int(acts)
+    far = solve_orbit(TSLIPParams(c=default_damping(4.0)), 4.0, 0.4)  # a foot 28 mm up: the 1 cm limit stays
+    assert startup_clearance(far) == TD_CLEARANCE
 
 
 def test_start_touchdown_clears_the_ground_from_any_start():

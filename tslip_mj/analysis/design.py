@@ -28,12 +28,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers.pid import PIDGains
-from ..controllers.two_phase import SWITCH_RULES, Phase1Stage, TwoPhaseParams
+from ..controllers.two_phase import SWITCH_RULES, TD_CLEARANCE, Phase1Stage, TwoPhaseParams
 from ..controllers.validation import check_choice
 from ..core.params import SimConfig, TSLIPParams
 from . import control_design as cd
 from .gait import Gait
-from .orbit import solve_orbit
+from .orbit import apex_clearance, solve_orbit
 from .section import Section
 
 
@@ -292,6 +292,15 @@ def design_config_for(config: SimConfig | None) -> SimConfig:
 # Jordan block at multiplier 1: any residual pitch rate turns the trunk for ever, and the trunk drifts off within
 # ~1000 steps). Phase 1 therefore settles to settle_tol and the run stops there (no adaptation phase).
 NO_ADAPTATION_AT_THE_COM = {"max_steps_adapt": 0}
+CLEARANCE_SHARE = 0.5
+
+
+def startup_clearance(orbit: Gait) -> float:
+    """The foot clearance at the apex below which the start-up limit flattens the touch-down angle: TD_CLEARANCE,
+    or CLEARANCE_SHARE of the orbit's own clearance where that is less. A limit that acts at the orbit keeps a run
+    from it: at 4 m/s, r_VP = -0.6 the orbit's foot is 8.3 mm above the ground at the apex, and with a 1 cm limit
+    phase 1 locks into a two-step cycle on the limit instead of reaching its gait."""
+    return min(TD_CLEARANCE, CLEARANCE_SHARE * max(apex_clearance(orbit), 0.0))
 
 
 @dataclass
@@ -348,6 +357,7 @@ class ControllerDesign:
                     kw |= NO_ADAPTATION_AT_THE_COM
                 kw.setdefault("leg_l0", self.params.l0)
                 kw.setdefault("leg_r_hc", self.params.r_hc)
+                kw.setdefault("clearance", startup_clearance(self.design_orbit))
                 tp = two_phase_params(self.speed, self.r_vp, self.theta_des, p1, p2, **kw)
             key = (tuple((st.pid.kp, st.pid.kd) for st in p1.stages), variant)
             seen = {
