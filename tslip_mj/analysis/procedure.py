@@ -64,6 +64,16 @@ def has_startup_limits(tp: TwoPhaseParams) -> bool:
     return tp.td_rate_max is not None or tp.leg_l0 is not None
 
 
+def startup_limits_text(tp: TwoPhaseParams) -> str:
+    """The start-up limits of `tp` in words, with their values."""
+    parts = []
+    if tp.td_rate_max is not None:
+        parts.append(f"at most {math.degrees(tp.td_rate_max):.3g} deg change per step")
+    if tp.leg_l0 is not None:
+        parts.append(f"the foot at least {tp.clearance * 1e3:.3g} mm above the ground at the apex")
+    return "start-up limits on the touch-down angle (" + "; ".join(parts) + ")" if parts else "no start-up limits"
+
+
 def without_startup_limits(tp: TwoPhaseParams) -> TwoPhaseParams:
     return dataclasses.replace(tp, td_rate_max=None, leg_l0=None)
 
@@ -208,7 +218,7 @@ def describe(res: ProcedureResult, start) -> dict:
         else f"phase 1 only: VP + PID with the extended Raibert law in {stages} PID stage(s), settled"
     )
     if tp is not None:
-        structure += "; start-up limits on the touch-down angle" if has_startup_limits(tp) else "; no start-up limits"
+        structure += "; " + startup_limits_text(tp)
     return {
         "structure": structure if tp is not None else "none (no controller could be designed)",
         "variant": res.variant,
