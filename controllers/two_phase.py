@@ -19,7 +19,8 @@ change of (y, xdot, theta, theta_dot, theta_td, theta_vp) has been below `settle
 Start-up limits on the touch-down angle (both phases): it changes by at most `td_rate_max` per step (the
 extended law's difference terms react to the first step's arbitrary change from a start off the gait), and it is
 never so steep that the foot is less than `clearance` above the ground at the apex (`leg_l0`, `leg_r_hc`: the leg
-the controller runs). Near an orbit neither acts; `limited_steps` counts the steps at which one did.
+the controller runs). Near an orbit neither acts; `limited_steps` counts the steps at which one did. The start-up
+ramp (`vp_ramp_steps`, off by default) moves the VP out from the CoM over the first steps of phase 1.
 
 Pure: no MuJoCo; all persistent state is in `TwoPhaseController` (reset() restores the start). It is a
 `controllers.protocol.StepController`: `on_apex(apex, report)` once per step returns the next step's command.
@@ -86,6 +87,10 @@ class TwoPhaseParams:
     leg_l0: float | None = None  # m: the leg's rest length (with leg_r_hc: the clearance limit)
     leg_r_hc: float = 0.1  # m: hip below the CoM
     clearance: float = TD_CLEARANCE  # m: the foot at least this far above the ground at the apex
+    # The start-up ramp of the VP radius: over the first `vp_ramp_steps` steps of phase 1 the VP moves out from the
+    # CoM to r_vp in equal steps (0: off). A VP off the CoM turns a large GRF into a large pitching moment; from a
+    # start far off the gait the first stances then spin the trunk faster than the PID can stop it.
+    vp_ramp_steps: int = 0
 
     def __post_init__(self) -> None:
         check_speed(self.speed)
@@ -105,13 +110,14 @@ class TwoPhaseParams:
             check_range("td_rate_max", self.td_rate_max, 0.0, math.pi / 2, "rad", low_open=True)
         if self.leg_l0 is not None:
             check_range("leg_l0", self.leg_l0, 0.0, 10.0, "m", low_open=True)
+        check_range("vp_ramp_steps", self.vp_ramp_steps, 0, 1000)
 
     @property
     def variant(self) -> str:
         """ "paper" (one PID stage, Eq. 7), "+dw" (pitch-rate term in the adaptation), "+ladder" (several PID
-        stages in phase 1)."""
+        stages in phase 1), "+vpramp" (the start-up ramp of the VP radius)."""
         v = "paper" if self.k_w == 0.0 else "paper+dw"
-        return v + ("+ladder" if len(self.stages) > 1 else "")
+        return v + ("+ladder" if len(self.stages) > 1 else "") + ("+vpramp" if self.vp_ramp_steps else "")
 
     # read by the gait records (compatibility with PaperControllerParams)
     @property
@@ -168,6 +174,7 @@ class TwoPhaseController:
         self.last_change = math.inf
         self.switch_distance = math.inf
         self.limited_steps = 0  # steps at which a start-up limit changed the Raibert law's angle
+        self.steps_run = 0  # steps since the start
 
     @property
     def theta_td(self) -> float:
@@ -175,6 +182,9 @@ class TwoPhaseController:
 
     @property
     def vp(self) -> VirtualPoint:
+        n = self.params.vp_ramp_steps
+        if n and self.phase is ControlPhase.VP_PID and self.steps_run < n:
+            return VirtualPoint(self.params.r_vp * (self.steps_run + 1) / n, self.theta_vp)
         return VirtualPoint(self.params.r_vp, self.theta_vp)
 
     @property
@@ -272,6 +282,7 @@ class TwoPhaseController:
         if prev is None:  # the start apex: no step yet
             return self.command()
         self.steps_in_phase += 1
+        self.steps_run += 1
         change = max(_apex_dist(apex, prev), abs(self.raibert.theta_td - td_old), abs(self.theta_vp - vp_old))
         self.last_change = change
         if self.phase is ControlPhase.VP_PID:

@@ -133,7 +133,8 @@ def test_controller_progress_counts_against_the_step_budget():
     limits = SimpleNamespace(**{f.name: f.default for f in dataclasses.fields(TwoPhaseParams)})
     assert (limits.max_steps_stage, limits.max_steps_adapt) == (1000, 1500)  # the documented limits
     assert step_budget(0.4) == (limits.max_steps_stage + limits.max_steps_adapt, step_budget(0.4)[1])
-    assert step_budget(0.0)[0] == limits.max_steps_stage  # the run ends with phase 1 at r_VP = 0
+    # the run ends with phase 1 at r_VP = 0: its stage has an attempt's budget elsewhere
+    assert step_budget(0.0)[0] == limits.max_steps_stage + limits.max_steps_adapt
     assert step_budget(0.4, stages=3)[0] == 3 * limits.max_steps_stage + limits.max_steps_adapt
     total = limits.max_steps_stage + limits.max_steps_adapt
     stream = io.StringIO()

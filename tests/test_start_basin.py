@@ -109,6 +109,9 @@ def test_starts_across_the_box_reach_the_orbit():
     for o in basin["trials"]:
         assert o["status"] == "ok" and o["steps"] > 0 and o["variant"] in cd.VARIANTS
         assert o["orbit_error"]["y_m"] < 1e-5
+        ran = o["attempts"]  # every attempt it ran, the one that reached last
+        assert ran[-1]["status"] == "ok" and ran[-1]["attempt"] == o["attempt"] and ran[-1]["steps"] == o["steps"]
+        assert ran[-1]["reached"] and not any(a["reached"] for a in ran[:-1])
 
 
 @pytest.mark.parametrize("speed,r_vp,morphology", [(8.0, 0.2, {"k": 14000.0}), (9.0, -0.6, {"m": 100.0, "J": 4.0})])

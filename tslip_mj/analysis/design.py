@@ -292,6 +292,11 @@ def design_config_for(config: SimConfig | None) -> SimConfig:
 # Jordan block at multiplier 1: any residual pitch rate turns the trunk for ever, and the trunk drifts off within
 # ~1000 steps). Phase 1 therefore settles to settle_tol and the run stops there (no adaptation phase).
 NO_ADAPTATION_AT_THE_COM = {"max_steps_adapt": 0}
+COM_STAGE_STEPS = 2500
+"""The step budget of a VP + PID stage at the CoM, where the run ends with phase 1: a stage's and an adaptation
+phase's (1000 + 1500 by default), the budget of an attempt elsewhere. Its gait contracts slowly (largest multiplier
+0.989 at 10 m/s): from a corner of the start box the run is back on the orbit after ~1000 steps and settled to
+1e-9 only ~1000 steps later."""
 CLEARANCE_SHARE = 0.5
 
 
@@ -355,6 +360,7 @@ class ControllerDesign:
                 kw = dict(self.controller_kw)
                 if self.r_vp == 0.0:
                     kw |= NO_ADAPTATION_AT_THE_COM
+                    kw.setdefault("max_steps_stage", COM_STAGE_STEPS)
                 kw.setdefault("leg_l0", self.params.l0)
                 kw.setdefault("leg_r_hc", self.params.r_hc)
                 kw.setdefault("clearance", startup_clearance(self.design_orbit))

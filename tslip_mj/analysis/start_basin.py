@@ -27,6 +27,15 @@ from .procedure import attempt_order, has_startup_limits, without_startup_limits
 
 REACH_TOL_Y = 1e-5  # m: a converged run's apex height off the orbit's
 REACH_TOL_DEG = 1e-3  # deg: its touch-down and VP angles off the orbit's
+ATTEMPT_KEYS = (
+    "attempt",
+    "startup_limits",
+    "variant",
+    "reached",
+    "status",
+    "reason",
+    "steps",
+)  # of each attempt a start ran
 
 
 @dataclass(frozen=True)
@@ -79,8 +88,9 @@ def start_basin(
     """The start basin of one condition: {fraction, n, outcomes, ranges, seed, design_failure, trials}.
 
     `outcomes` counts how the starts ended (reached, or the status); each of `trials`: the start (m, m/s, deg, deg/s),
-    `reached`, status, reason, the attempt and variant that ran last, its steps, and the orbit error of a
-    converged run. `on_trial(k, start, outcome)` is called as each
+    `reached`, status, reason, the attempt and variant that ran last, its steps, the orbit error of a
+    converged run, and `attempts`: every attempt it ran, in order (attempt, startup_limits, variant, status,
+    reached, status, reason, steps). `on_trial(k, start, outcome)` is called as each
     start's result is known (e.g. to log it)."""
     box = box or StartBox()
     if design is None:
@@ -94,6 +104,7 @@ def start_basin(
         return _finish(result, outcomes)
     section = design.section
     last: dict[int, dict] = {}
+    tried: dict[int, list[dict]] = {i: [] for i in range(n)}  # every attempt each start ran, in order
     todo = []
     for i, a in enumerate(starts):
         try:
@@ -123,11 +134,13 @@ def start_basin(
                 last[i]["variant"] += "+startup"
             last[i]["startup_limited_steps"] = run.controller.limited_steps
             last[i]["startup_limits"] = limits
+            tried[i].append({k: last[i][k] for k in ATTEMPT_KEYS})
             if not reached:
                 still.append((i, td0))
         todo = still
     for i in range(n):
         outcomes[i] = last.get(i) or _outcome(starts[i], False, Status.NOT_CONVERGED, "no attempt could run", None, 0)
+        outcomes[i]["attempts"] = tried[i]
         if on_trial is not None:
             on_trial(i, starts[i], outcomes[i])
     return _finish(result, outcomes)

@@ -162,12 +162,13 @@ def main(args: argparse.Namespace) -> int:
 def step_budget(r_vp: float, stages: int = 1) -> tuple[int, str]:
     """The most steps one attempt of the designed controller may take (its limits, `TwoPhaseParams`), and how
     it is made up. At r_VP = 0 the run ends with phase 1."""
+    from ..analysis.design import COM_STAGE_STEPS
     from ..controllers.two_phase import TwoPhaseParams
 
     limits = {f.name: f.default for f in dataclasses.fields(TwoPhaseParams)}
     stage, adapt = int(limits["max_steps_stage"]), int(limits["max_steps_adapt"])
     if r_vp == 0.0:
-        return stages * stage, f"at most {stage} per VP + PID stage"
+        return stages * COM_STAGE_STEPS, f"at most {COM_STAGE_STEPS} per VP + PID stage"
     return stages * stage + adapt, f"at most {stage} per VP + PID stage + {adapt} of VP adaptation"
 
 
