@@ -11,6 +11,7 @@ from tslip_mj.controllers.two_phase import TD_CLEARANCE, Phase1Stage, TwoPhaseCo
 from tslip_mj.analysis import control_design as cd
 from tslip_mj.analysis.damping import default_damping
 from tslip_mj.analysis.orbit import ORBIT_TOL, solve_orbit
+from tslip_mj.analysis.procedure import run_paper_procedure
 from tslip_mj.analysis.start_basin import StartBox, start_basin, start_points
 from tslip_mj.core.params import TSLIPParams
 
@@ -70,6 +71,37 @@ def test_clearance_limit_leaves_an_orbit_with_a_low_foot_alone():
         assert (pc.theta_td < g.theta_td) == acts and pc.limited_steps == int(acts)
     far = solve_orbit(TSLIPParams(c=default_damping(4.0)), 4.0, 0.4)  # a foot 28 mm up: the 1 cm limit stays
     assert startup_clearance(far) == TD_CLEARANCE
+
+
+def test_vp_ramp_moves_the_vp_out_from_the_com_over_the_first_steps():
+    pc = _controller(vp_ramp_steps=4)
+    radii = [pc.on_apex(ApexState(1.05, 5.0, TD, 0.0), None).law.vp.r_vp]
+    for _ in range(5):
+        radii.append(pc.on_apex(ApexState(1.05, 5.0, TD, 0.0), StepReport(TD)).law.vp.r_vp)
+    assert radii == pytest.approx([0.1, 0.2, 0.3, 0.4, 0.4, 0.4])
+    assert pc.params.variant.endswith("+vpramp") and not _controller().params.variant.endswith("+vpramp")
+    assert _controller().on_apex(ApexState(1.05, 5.0, TD, 0.0), None).law.vp.r_vp == 0.4  # off by default
+    with pytest.raises(ValueError, match="vp_ramp_steps"):
+        _controller(vp_ramp_steps=-1)
+
+
+@pytest.mark.slow
+def test_start_up_stage_reaches_a_start_whose_first_stances_spin_the_trunk():
+    """At 10 m/s, r_VP = -0.6, a start 7 deg past the desired lean and pitching forward at 33 deg/s: with the VP at
+    r_VP from the first stance every attempt falls in its first steps (the trunk spun past 80 deg); behind the
+    start-up stage (the VP moved out from the CoM over 10 steps) the first attempt reaches the orbit."""
+    p = TSLIPParams(c=default_damping(10.0))
+    start = start_points(p, 10.0, TD, 8, seed=0)[2]
+    assert math.degrees(start.theta - TD) < -6.0 and math.degrees(start.theta_dot) < -30.0
+    res = run_paper_procedure(p, 10.0, -0.6, TD, start=start)
+    assert res.gait.ok, res.gait.reason
+    ran = res.attempts
+    first = [a for a in ran if a["startup_limits"] and not a["startup_stage"]]
+    assert first and all(a["status"] != "ok" for a in first)
+    assert all(sum(a["steps"]) <= 5 for a in first)  # each fell in its first steps
+    assert ran[-1]["startup_stage"] and ran[-1]["status"] == "ok" and "+vpramp" in ran[-1]["variant"]
+    assert "start-up stage" in res.gait.procedure["structure"]
+    assert abs(res.gait.apex.y - res.orbit.apex.y) < 1e-5
 
 
 def test_start_touchdown_clears_the_ground_from_any_start():

@@ -78,12 +78,39 @@ def without_startup_limits(tp: TwoPhaseParams) -> TwoPhaseParams:
     return dataclasses.replace(tp, td_rate_max=None, leg_l0=None)
 
 
-def attempt_order(design: ControllerDesign) -> list[tuple[int, bool]]:
-    """The attempts in the order they run: (plan index, start-up limits on). Every attempt of the plan with its
-    start-up limits, then, for a start none of them carries to the gait, the same attempts without them (the
-    limits hold the touch-down angle back, which at a few conditions keeps a ladder from its gait)."""
+PASSES = ("limits", "stage", "free")
+"""The passes over the design's attempts, in order: "limits", each attempt with its start-up limits; "stage", for a
+start none of them carries to the gait, each attempt behind the start-up stage (`startup_stage`); "free", the
+same attempts without any start-up limit (at a few starts the limits hold the touch-down angle back too long)."""
+STAGE_RAMP_STEPS = 10  # steps of the start-up stage's VP ramp (from the CoM out to r_VP)
+STAGE_TD_RATE = math.radians(6.0)  # rad: the start-up stage's limit on the change of the touch-down angle per step
+
+
+def attempt_order(design: ControllerDesign) -> list[tuple[int, str]]:
+    """The attempts in the order they run: (plan index, pass), every attempt of the plan in each of `PASSES`."""
     n = len(design.plan)
-    return [(k, True) for k in range(n)] + [(k, False) for k in range(n)]
+    return [(k, mode) for mode in PASSES for k in range(n)]
+
+
+def startup_stage(tp: TwoPhaseParams) -> TwoPhaseParams:
+    """The attempt behind the start-up stage: the VP moves out from the CoM over the first STAGE_RAMP_STEPS steps
+    (a VP off the CoM turns the large GRF of a start far off the gait into a pitching moment that spins the trunk
+    within two steps at 10 m/s, r_VP = -0.6), and the touch-down angle may change by STAGE_TD_RATE per step (the
+    3 deg limit brakes a low start, whose first leg must be flat, to a stop at 4 m/s). The clearance limit stays."""
+    ramp = STAGE_RAMP_STEPS if tp.r_vp != 0.0 else 0
+    return dataclasses.replace(tp, vp_ramp_steps=ramp, td_rate_max=STAGE_TD_RATE)
+
+
+def pass_params(tp: TwoPhaseParams | None, mode: str) -> TwoPhaseParams | None:
+    """The attempt's parameters in a pass of `PASSES`; None where the pass has nothing to change (no limits to take
+    off, or no controller)."""
+    if tp is None:
+        return None
+    if mode == "stage":
+        return startup_stage(tp)
+    if mode == "free":
+        return without_startup_limits(tp) if has_startup_limits(tp) else None
+    return tp
 
 
 def run_paper_procedure(
@@ -126,14 +153,14 @@ def run_paper_procedure(
         start = (start, cd.start_touchdown(params, speed, theta_des, start))
     out.seconds["design"] = time.perf_counter() - t0
     out.seconds["run"] = 0.0
-    for k, limits in attempt_order(design):
+    for k, mode in attempt_order(design):
         t2 = time.perf_counter()
         att = design.attempt(k)
         out.seconds["design"] += time.perf_counter() - t2
         if att.duplicate:  # e.g. the best rung is the stiffest: the same run again would fail the same way
             continue
-        if not limits and (att.params is None or not has_startup_limits(att.params)):
-            continue  # the second pass: only attempts whose limits it can take off
+        if mode != "limits" and pass_params(att.params, mode) is None:
+            continue  # a later pass: only attempts it changes
         if att.params is None:
             out.attempts.append(
                 {
@@ -145,7 +172,7 @@ def run_paper_procedure(
                 }  # fmt: skip
             )
             continue
-        tp = att.params if limits else without_startup_limits(att.params)
+        tp = pass_params(att.params, mode)
         t3 = time.perf_counter()
         sim = Simulation(params, config, section.model, section.gait)
         run = Run(sim, TwoPhaseController(tp, start[1]), start[0], keep_history=True, section=section)
@@ -160,7 +187,8 @@ def run_paper_procedure(
                 "status": status,
                 "reason": run.reason,
                 "steps": counts,
-                "startup_limits": limits,
+                "startup_limits": mode != "free",
+                "startup_stage": mode == "stage",
                 "startup_limited_steps": run.controller.limited_steps,
             }
         )
@@ -219,6 +247,10 @@ def describe(res: ProcedureResult, start) -> dict:
     )
     if tp is not None:
         structure += "; " + startup_limits_text(tp)
+        if tp.vp_ramp_steps:
+            structure += (
+                f"; start-up stage: the VP moved out from the CoM to r_VP over the first {tp.vp_ramp_steps} steps"
+            )
     return {
         "structure": structure if tp is not None else "none (no controller could be designed)",
         "variant": res.variant,

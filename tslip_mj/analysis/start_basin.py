@@ -4,8 +4,8 @@ The starts are a scrambled Sobol sample (seeded) of a box around the documented 
 apex height, forward speed, pitch and pitch rate each within `StartBox` of it; the first touch-down angle of each
 start follows the start-up rule (`control_design.start_touchdown`). The controller is designed once for the
 condition; every start runs the design's attempts in order (`procedure.attempt_order`: with the start-up limits,
-then without; the first that converges is the start's result), the starts of one attempt side by side
-(`loop.drive_many`). A start *reaches* the gait when its run converges onto the
+then behind the start-up stage, then without limits; the first that converges is the start's result), the starts
+of one attempt side by side (`loop.drive_many`). A start *reaches* the gait when its run converges onto the
 condition's orbit: apex height within REACH_TOL_Y and the touch-down and VP angles within REACH_TOL_DEG.
 """
 
@@ -23,7 +23,7 @@ from ..core.status import Status
 from . import control_design as cd
 from .design import ControllerDesign, design_controller
 from .loop import Run, drive_many
-from .procedure import attempt_order, has_startup_limits, without_startup_limits
+from .procedure import attempt_order, pass_params
 
 REACH_TOL_Y = 1e-5  # m: a converged run's apex height off the orbit's
 REACH_TOL_DEG = 1e-3  # deg: its touch-down and VP angles off the orbit's
@@ -111,13 +111,11 @@ def start_basin(
             todo.append((i, cd.start_touchdown(params, speed, theta_des, a)))
         except ValueError as e:  # no attempt can start from here
             last[i] = _outcome(a, False, Status.FELL, str(e), None, 0)
-    for k_att, limits in attempt_order(design):
+    for k_att, mode in attempt_order(design):
         att = design.attempt(k_att)
-        if att.duplicate or att.params is None or not todo:
+        tp = pass_params(att.params, mode)
+        if att.duplicate or tp is None or not todo:
             continue
-        if not limits and not has_startup_limits(att.params):
-            continue
-        tp = att.params if limits else without_startup_limits(att.params)
         runs = [
             Run(Simulation(params, config, section.model, section.gait), TwoPhaseController(tp, td0),
                 starts[i], section=section)
@@ -133,7 +131,8 @@ def start_basin(
             if run.controller.limited_steps:
                 last[i]["variant"] += "+startup"
             last[i]["startup_limited_steps"] = run.controller.limited_steps
-            last[i]["startup_limits"] = limits
+            last[i]["startup_limits"] = mode != "free"
+            last[i]["startup_stage"] = mode == "stage"
             tried[i].append({k: last[i][k] for k in ATTEMPT_KEYS})
             if not reached:
                 still.append((i, td0))
