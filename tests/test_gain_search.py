@@ -83,39 +83,18 @@ def test_a_search_in_the_background_is_the_same_search() -> None:
     assert Background(_fails).result() is None
 
 
-def _loop_choice(J, ctrl, walking):
-    """The Floquet gain grid searched one candidate at a time (what `stabilising_gains` stands for)."""
-    import dataclasses
-
-    from tslip_mj.controllers.raibert import RaibertGains
-
-    from tslip_mj.analysis.floquet import GAIN_GRID, closed_loop_matrix, spectral_radius
-
-    best = (math.inf, ctrl)
-    raibert = GAIN_GRID if not walking else {"k_xdot0": (0.0,), "k_xdot": (0.0,), "k_y": (0.0,)}
-    for k_vp in GAIN_GRID["k_vp"] if ctrl.r_vp != 0.0 else (ctrl.k_vp,):
-        for kx0 in raibert["k_xdot0"]:
-            for kx in raibert["k_xdot"]:
-                for ky in raibert["k_y"]:
-                    cand = dataclasses.replace(ctrl, k_vp=k_vp, raibert_adapt=RaibertGains(kx0, kx, ky))
-                    rho = spectral_radius(closed_loop_matrix(J, cand, walking))
-                    if rho < best[0]:
-                        best = (rho, cand)
-    return best[1], best[0]
-
-
 @pytest.mark.parametrize(("r_vp", "walking", "cols"), [(-0.2, False, 6), (0.0, False, 5), (0.4, True, 7)])
 def test_floquet_gain_grid_chosen_at_once_is_the_loops_choice_to_the_bit(r_vp, walking, cols) -> None:
     from tslip_mj.controllers.supervisor import PaperControllerParams
 
-    from tslip_mj.analysis.floquet import stabilising_gains
+    from tslip_mj.analysis.floquet import stabilising_gains, stabilising_gains_reference
 
     ctrl = PaperControllerParams(speed=5.0, r_vp=r_vp)
     rng = np.random.default_rng(3)
     for _ in range(20):
         J = rng.normal(size=(6 if walking else 5, cols)) * rng.uniform(0.1, 1.0)
         got, rho = stabilising_gains(J, ctrl, walking)
-        want, rho_want = _loop_choice(J, ctrl, walking)
+        want, rho_want = stabilising_gains_reference(J, ctrl, walking)
         assert got == want
         assert rho == rho_want
 
@@ -123,11 +102,11 @@ def test_floquet_gain_grid_chosen_at_once_is_the_loops_choice_to_the_bit(r_vp, w
 def test_floquet_gain_grid_of_a_nonfinite_jacobian_raises_as_the_loop_does() -> None:
     from tslip_mj.controllers.supervisor import PaperControllerParams
 
-    from tslip_mj.analysis.floquet import stabilising_gains
+    from tslip_mj.analysis.floquet import stabilising_gains, stabilising_gains_reference
 
     ctrl = PaperControllerParams(speed=5.0, r_vp=-0.2)
     J = np.full((5, 6), np.nan)
     with pytest.raises(np.linalg.LinAlgError):
-        _loop_choice(J, ctrl, False)
+        stabilising_gains_reference(J, ctrl, False)
     with pytest.raises(np.linalg.LinAlgError):
         stabilising_gains(J, ctrl)

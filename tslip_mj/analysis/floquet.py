@@ -131,3 +131,17 @@ def stabilising_gains(
     best = int(np.argmin(rho))  # the first of equal radii, as the loop's strict < keeps it
     k_vp, kx0, kx, ky = (float(x) for x in gains[best])
     return dataclasses.replace(ctrl, k_vp=k_vp, raibert_adapt=RaibertGains(kx0, kx, ky)), float(rho[best])
+
+
+def stabilising_gains_reference(
+    J: np.ndarray, ctrl: PaperControllerParams, walking: bool = False
+) -> tuple[PaperControllerParams, float]:
+    """`stabilising_gains` one candidate at a time, each closed loop from `closed_loop_matrix`: the readable
+    definition the stacked search is held to (tests/test_gain_search.py; `tslip bench` times both)."""
+    best = (math.inf, ctrl)
+    for k_vp, kx0, kx, ky in _gain_candidates(ctrl, walking):
+        cand = dataclasses.replace(ctrl, k_vp=float(k_vp), raibert_adapt=RaibertGains(float(kx0), float(kx), float(ky)))
+        rho = spectral_radius(closed_loop_matrix(J, cand, walking))
+        if rho < best[0]:
+            best = (rho, cand)
+    return best[1], best[0]

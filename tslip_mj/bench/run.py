@@ -53,9 +53,9 @@ def run_bench(
         from .envs import vector_lines
 
         out(vector_lines(seconds=0.5 if quick else 1.0))
-    from .workloads import rerun_line, study_lines
+    from .workloads import gain_grid_line, rerun_line, study_lines
 
-    out([rerun_line()])
+    out([gain_grid_line(), rerun_line()])
     if study or study_large or study_cold:
         out(study_lines(large=study_large, cold=study_cold))
     if robust:

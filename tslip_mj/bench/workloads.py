@@ -17,7 +17,7 @@ from ..core.params import TSLIPParams
 from ..study.runner import run_study
 from ..study.spec import StudySpec
 from .physics import R_VP, SPEED, THETA_DES
-from .timing import Line
+from .timing import Line, interleaved_best
 
 
 def rerun_line() -> Line:
@@ -35,6 +35,28 @@ def rerun_line() -> Line:
         logger.close()
         log = time.perf_counter() - t0
     return Line("Rerun: log the steady gait to an .rrd", log, "s", solve, "solve_orbit")
+
+
+def gain_grid_line(rounds: int = 5) -> Line:
+    """The Floquet gain grid a study condition searches (900 closed loops at a VP off the CoM): all at once as one
+    stack (`floquet.stabilising_gains`) against one candidate at a time (`stabilising_gains_reference`)."""
+    from ..analysis.floquet import stabilising_gains, stabilising_gains_reference
+    from ..controllers.supervisor import PaperControllerParams
+
+    gait = solve_orbit(TSLIPParams(c=default_damping(SPEED)), SPEED, R_VP, THETA_DES)
+    ctrl = PaperControllerParams(speed=SPEED, r_vp=R_VP, theta_des=THETA_DES)
+
+    def timed(search):
+        def one() -> float:
+            t0 = time.perf_counter()
+            search(gait.jacobian, ctrl)
+            return time.perf_counter() - t0
+
+        return one
+
+    best = interleaved_best({"stack": timed(stabilising_gains), "loop": timed(stabilising_gains_reference)}, rounds)
+    return Line("Floquet gain grid of one condition, as one stack", best["stack"] * 1e3, "ms", best["loop"] * 1e3,
+                "one candidate at a time")  # fmt: skip
 
 
 def study_lines(large: bool = False, cold: bool = False, workers: int | None = None) -> list[Line]:
