@@ -100,6 +100,7 @@ def test_start_up_stage_reaches_a_start_whose_first_stances_spin_the_trunk():
     assert first and all(a["status"] != "ok" for a in first)
     assert all(sum(a["steps"]) <= 5 for a in first)  # each fell in its first steps
     assert ran[-1]["startup_stage"] and ran[-1]["status"] == "ok" and "+vpramp" in ran[-1]["variant"]
+    assert res.gait.controller_variant in cd.VARIANTS and "+vpramp" in res.gait.controller_variant
     assert "start-up stage" in res.gait.procedure["structure"]
     assert abs(res.gait.apex.y - res.orbit.apex.y) < 1e-5
 

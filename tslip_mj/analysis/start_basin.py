@@ -127,7 +127,7 @@ def start_basin(
             reached, err = _reached(run, design)
             status = Status.OK if run.outcome == "done" else run.status
             reason = run.reason if status != Status.OK else ("" if reached else "converged off the orbit")
-            last[i] = _outcome(starts[i], reached, status, reason, att, run.steps, err, k_att)
+            last[i] = _outcome(starts[i], reached, status, reason, tp.variant, run.steps, err, k_att)
             if run.controller.limited_steps:
                 last[i]["variant"] += "+startup"
             last[i]["startup_limited_steps"] = run.controller.limited_steps
@@ -168,7 +168,9 @@ def _reached(run: Run, design: ControllerDesign) -> tuple[bool, dict | None]:
     return ok, err
 
 
-def _outcome(a: ApexState, reached, status, reason, att, steps, err=None, k_att=None) -> dict:
+def _outcome(a: ApexState, reached, status, reason, variant, steps, err=None, k_att=None) -> dict:
+    """One start's result; `variant` that of the run's parameters (its pass's: e.g. +vpramp behind the start-up
+    stage), None where no run started."""
     return {
         "start": {
             "y_m": float(a.y),
@@ -180,7 +182,7 @@ def _outcome(a: ApexState, reached, status, reason, att, steps, err=None, k_att=
         "status": str(status),
         "reason": reason,
         "attempt": k_att,
-        "variant": att.params.variant if att is not None and att.params is not None else "none",
+        "variant": variant or "none",
         "steps": int(steps),
         "orbit_error": err,
     }
