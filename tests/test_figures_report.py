@@ -27,7 +27,8 @@ from tslip_mj.outputs.report.readings import (
 )
 from tslip_mj.outputs.report.render import markdown_to_html
 from tslip_mj.outputs.report.rows import augment_rows, in_trunk_frame, signed_radius
-from tslip_mj.study.storage import TABLE_COLUMNS, StudyData
+from tslip_mj.study.storage import StudyData
+from tslip_mj.study.tables import TABLE_COLUMNS
 
 SPEEDS = (4.0, 6.0, 8.0, 10.0)
 RADII = (-0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6)

@@ -21,7 +21,8 @@ from tslip_mj.outputs.figures.walk_data import human_excursion_band_deg, no_gait
 from tslip_mj.outputs.report import REPORT_HTML, write_report
 from tslip_mj.outputs.report.claims import CLAIMS
 from tslip_mj.outputs.report.walk_claims import ENERGY_REL_TOL, WALK_CLAIMS, evaluate_walking_claims
-from tslip_mj.study.storage import BIPED_COLUMNS, MANIFEST_FILE, TABLE_COLUMNS, TABLE_FILE, StudyData, read_table
+from tslip_mj.study.storage import MANIFEST_FILE, TABLE_FILE, StudyData
+from tslip_mj.study.tables import BIPED_COLUMNS, TABLE_COLUMNS, read_table
 
 SPEED = 1.0
 RADII = (-0.2, 0.0, 0.2)

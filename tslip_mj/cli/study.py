@@ -143,7 +143,7 @@ def study_command(
     # figures); a Dask scheduler is reached before anything is written
     executor, client = start_workers(workers, scheduler, warm=figures)
     from ..study.runner import run_study
-    from ..study.storage import read_table
+    from ..study.tables import read_table
 
     timings: dict[str, float] = {}
     report = None
