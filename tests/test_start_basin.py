@@ -85,6 +85,25 @@ def test_vp_ramp_moves_the_vp_out_from_the_com_over_the_first_steps():
         _controller(vp_ramp_steps=-1)
 
 
+def test_attempts_run_in_passes_limits_then_stage_then_free():
+    from types import SimpleNamespace
+
+    from tslip_mj.analysis.procedure import attempt_order, pass_params
+
+    design = SimpleNamespace(plan=[("best", "paper"), ("stiff", "paper")])
+    assert attempt_order(design) == [(0, "limits"), (1, "limits"), (0, "stage"), (1, "stage"), (0, "free"), (1, "free")]
+    assert attempt_order(design, ("free", "limits")) == [(0, "limits"), (1, "limits"), (0, "free"), (1, "free")]
+    with pytest.raises(ValueError, match="passes = 'ramp'"):
+        attempt_order(design, ("ramp",))
+    tp = _controller(leg_l0=1.0).params
+    stage = pass_params(tp, "stage")
+    assert stage.vp_ramp_steps == 10 and stage.td_rate_max == pytest.approx(math.radians(6.0))
+    assert stage.leg_l0 == tp.leg_l0 and stage.clearance == tp.clearance  # the clearance limit stays
+    assert pass_params(tp, "free").td_rate_max is None and pass_params(tp, "free").leg_l0 is None
+    assert pass_params(pass_params(tp, "free"), "free") is None  # nothing left to take off
+    assert pass_params(tp, "limits") is tp and pass_params(None, "stage") is None
+
+
 @pytest.mark.slow
 def test_start_up_stage_reaches_a_start_whose_first_stances_spin_the_trunk():
     """At 10 m/s, r_VP = -0.6, a start 7 deg past the desired lean and pitching forward at 33 deg/s: with the VP at

@@ -27,6 +27,7 @@ from ..controllers.limits import DEFAULT_THETA_DES
 from ..controllers.state import ApexState
 from ..controllers.supervisor import ControlPhase
 from ..controllers.two_phase import TwoPhaseController, TwoPhaseParams
+from ..controllers.validation import check_choice
 from ..core.params import SimConfig, TSLIPParams
 from ..core.sim import Simulation
 from ..core.status import Status
@@ -86,10 +87,13 @@ STAGE_RAMP_STEPS = 10  # steps of the start-up stage's VP ramp (from the CoM out
 STAGE_TD_RATE = math.radians(6.0)  # rad: the start-up stage's limit on the change of the touch-down angle per step
 
 
-def attempt_order(design: ControllerDesign) -> list[tuple[int, str]]:
-    """The attempts in the order they run: (plan index, pass), every attempt of the plan in each of `PASSES`."""
+def attempt_order(design: ControllerDesign, passes: tuple[str, ...] = PASSES) -> list[tuple[int, str]]:
+    """The attempts in the order they run: (plan index, pass), every attempt of the plan in each of `passes` (a
+    subsequence of `PASSES`)."""
+    for mode in passes:
+        check_choice("passes", mode, PASSES)
     n = len(design.plan)
-    return [(k, mode) for mode in PASSES for k in range(n)]
+    return [(k, mode) for mode in PASSES if mode in passes for k in range(n)]
 
 
 def startup_stage(tp: TwoPhaseParams) -> TwoPhaseParams:
@@ -127,13 +131,14 @@ def run_paper_procedure(
     section: Section | None = None,
     start: ApexState | tuple[ApexState, float] | None = None,
     design: ControllerDesign | None = None,
+    passes: tuple[str, ...] = PASSES,
     **controller_kw,
 ) -> ProcedureResult:
     """Design the controller for this condition (`design.design_controller`) and run its attempts from the
     documented start (or `start`: an apex state, optionally with the first touch-down angle; without one, the
     start-up rule `control_design.start_touchdown` chooses it) through the one loop (`tslip_mj.analysis.loop`);
     the first that converges is the result. A `design` made before (for this condition) is run as it is, e.g.
-    from many starts."""
+    from many starts. `passes`: which of `PASSES` run (all by default)."""
     t0 = time.perf_counter()
     gait = Gait(Status.NOT_CONVERGED, "", params, speed, r_vp, theta_des, "controller", section=section or Section())
     section = section or Section()
@@ -153,7 +158,7 @@ def run_paper_procedure(
         start = (start, cd.start_touchdown(params, speed, theta_des, start))
     out.seconds["design"] = time.perf_counter() - t0
     out.seconds["run"] = 0.0
-    for k, mode in attempt_order(design):
+    for k, mode in attempt_order(design, passes):
         t2 = time.perf_counter()
         att = design.attempt(k)
         out.seconds["design"] += time.perf_counter() - t2

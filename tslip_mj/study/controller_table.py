@@ -24,7 +24,13 @@ PURE_EQ7_STEPS = 4000  # adaptation steps allowed to pure Eq. 7 (the designed ru
 RUNS = {
     "designed": {"switch_rule": "settle"},
     "designed_orbit_rule": {"switch_rule": "orbit"},
-    "pure_eq7": {"variant": "paper", "ladder_mode": "best", "switch_rule": "settle", "max_steps_adapt": PURE_EQ7_STEPS},
+    "pure_eq7": {
+        "variant": "paper",
+        "ladder_mode": "best",
+        "switch_rule": "settle",
+        "max_steps_adapt": PURE_EQ7_STEPS,
+        "passes": ("limits", "free"),  # the paper's law alone: not behind the start-up stage's VP ramp
+    },
 }
 """The runs of a condition: name -> keyword arguments of `run_paper_procedure`."""
 RUN_FIELDS = ("status", "reached", "steps", "variant", "attempt", "first_attempt", "reason")
