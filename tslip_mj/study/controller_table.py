@@ -123,7 +123,7 @@ def summary(rows: list[dict]) -> dict[str, dict]:
 def controller_task(spec, speed: float, r_vp: float, c: float, root: str) -> str:
     """The runs of RUNS at one condition, written to controller/<id>.json (reused if there with the same key)."""
     from ..analysis.design import design_controller
-    from ..analysis.procedure import run_paper_procedure
+    from ..analysis.procedure import PASSES, run_paper_procedure
     from .spec import provenance
     from .storage import condition_id
 
@@ -137,6 +137,7 @@ def controller_task(spec, speed: float, r_vp: float, c: float, root: str) -> str
     orbit = None
     for run, kw in RUNS.items():
         kw = dict(kw)
+        passes = kw.pop("passes", PASSES)  # of the run, not of the design
         design = None
         if orbit is not None:  # the same condition's orbit: solved once
             design = design_controller(
@@ -150,7 +151,7 @@ def controller_task(spec, speed: float, r_vp: float, c: float, root: str) -> str
                 kw.pop("ladder_mode", "auto"),
                 **kw,
             )
-        res = run_paper_procedure(params, speed, r_vp, spec.theta_des, spec.config, design=design, **kw)
+        res = run_paper_procedure(params, speed, r_vp, spec.theta_des, spec.config, design=design, passes=passes, **kw)
         orbit = res.design.orbit if res.design is not None else None
         rec[run] = run_record(res)
     rec["provenance"] = provenance(spec.config)
