@@ -18,7 +18,7 @@ import json
 import time
 from pathlib import Path
 
-from tslip_mj.controllers.limits import DEFAULT_THETA_DES
+from tslip_mj.controllers.limits import DEFAULT_THETA_DES, check_r_vp, check_speed
 
 from tslip_mj import fileio
 from tslip_mj.analysis.damping import default_damping
@@ -47,6 +47,16 @@ def run_condition(speed: float, r_vp: float, n: int, seed: int) -> dict:
     }
 
 
+def _matches(path: Path, n: int, seed: int) -> bool:
+    """Whether the condition's file holds a start basin of this code with these starts."""
+    try:
+        rec = json.loads(path.read_text())
+        b = rec["start_basin"]
+        return rec["source_digest"] == source_digest() and b["n"] == n and b["seed"] == seed and len(b["trials"]) == n
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="folder of the per-condition results (resumable)")
@@ -57,17 +67,24 @@ def main() -> None:
     a = ap.parse_args()
     if a.n < 1:
         ap.error(f"--n {a.n} must be at least 1")
+    try:
+        for v in a.speeds:
+            check_speed(v, "--speeds")
+        for r in a.r_vp:
+            check_r_vp(r, "--r-vp")
+    except ValueError as e:
+        ap.error(str(e))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for speed in a.speeds:
         for r_vp in a.r_vp:
             path = out / f"{condition_id(speed, r_vp)}.json"
-            rec = json.loads(path.read_text()) if path.exists() else None
-            fresh = rec is not None and rec["source_digest"] == source_digest()
-            if not (fresh and rec["start_basin"]["n"] == a.n and rec["start_basin"]["seed"] == a.seed):
+            if not _matches(path, a.n, a.seed):  # missing, damaged, or made by other code or another sample
                 rec = run_condition(speed, r_vp, a.n, a.seed)
                 fileio.write_json(path, rec)
+            else:
+                rec = json.loads(path.read_text())
             b = rec["start_basin"]
             k = sum(t["reached"] for t in b["trials"])
             outcomes = ", ".join(f"{c} {s}" for s, c in b["outcomes"].items())
