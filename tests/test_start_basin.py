@@ -164,6 +164,7 @@ def test_starts_across_the_box_reach_the_orbit():
         ran = o["attempts"]  # every attempt it ran, the one that reached last
         assert ran[-1]["status"] == "ok" and ran[-1]["attempt"] == o["attempt"] and ran[-1]["steps"] == o["steps"]
         assert ran[-1]["reached"] and not any(a["reached"] for a in ran[:-1])
+        assert ran[-1]["startup_limits"] and not ran[-1]["startup_stage"]  # the first pass carries these starts
 
 
 @pytest.mark.parametrize("speed,r_vp,morphology", [(8.0, 0.2, {"k": 14000.0}), (9.0, -0.6, {"m": 100.0, "J": 4.0})])

@@ -30,6 +30,7 @@ REACH_TOL_DEG = 1e-3  # deg: its touch-down and VP angles off the orbit's
 ATTEMPT_KEYS = (
     "attempt",
     "startup_limits",
+    "startup_stage",
     "variant",
     "reached",
     "status",
