@@ -47,14 +47,16 @@ def run_condition(speed: float, r_vp: float, n: int, seed: int) -> dict:
     }
 
 
-def _matches(path: Path, n: int, seed: int) -> bool:
-    """Whether the condition's file holds a start basin of this code with these starts."""
+def _saved(path: Path, n: int, seed: int) -> dict | None:
+    """The condition's saved record if it holds a start basin of this code with these starts, else None (missing,
+    damaged, or made by other code or another sample)."""
     try:
         rec = json.loads(path.read_text())
         b = rec["start_basin"]
-        return rec["source_digest"] == source_digest() and b["n"] == n and b["seed"] == seed and len(b["trials"]) == n
+        ok = rec["source_digest"] == source_digest() and b["n"] == n and b["seed"] == seed and len(b["trials"]) == n
     except (OSError, ValueError, KeyError, TypeError):
-        return False
+        return None
+    return rec if ok else None
 
 
 def main() -> None:
@@ -80,11 +82,10 @@ def main() -> None:
     for speed in a.speeds:
         for r_vp in a.r_vp:
             path = out / f"{condition_id(speed, r_vp)}.json"
-            if not _matches(path, a.n, a.seed):  # missing, damaged, or made by other code or another sample
+            rec = _saved(path, a.n, a.seed)
+            if rec is None:
                 rec = run_condition(speed, r_vp, a.n, a.seed)
                 fileio.write_json(path, rec)
-            else:
-                rec = json.loads(path.read_text())
             b = rec["start_basin"]
             k = sum(t["reached"] for t in b["trials"])
             outcomes = ", ".join(f"{c} {s}" for s, c in b["outcomes"].items())

@@ -164,7 +164,8 @@ def run_paper_procedure(
         out.seconds["design"] += time.perf_counter() - t2
         if att.duplicate:  # e.g. the best rung is the stiffest: the same run again would fail the same way
             continue
-        if mode != "limits" and pass_params(att.params, mode) is None:
+        tp = pass_params(att.params, mode)
+        if mode != "limits" and tp is None:
             continue  # a later pass: only attempts it changes
         if att.params is None:
             out.attempts.append(
@@ -177,7 +178,6 @@ def run_paper_procedure(
                 }  # fmt: skip
             )
             continue
-        tp = pass_params(att.params, mode)
         t3 = time.perf_counter()
         sim = Simulation(params, config, section.model, section.gait)
         run = Run(sim, TwoPhaseController(tp, start[1]), start[0], keep_history=True, section=section)

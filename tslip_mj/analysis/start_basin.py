@@ -90,8 +90,8 @@ def start_basin(
 
     `outcomes` counts how the starts ended (reached, or the status); each of `trials`: the start (m, m/s, deg, deg/s),
     `reached`, status, reason, the attempt and variant that ran last, its steps, the orbit error of a
-    converged run, and `attempts`: every attempt it ran, in order (attempt, startup_limits, variant, status,
-    reached, status, reason, steps). `on_trial(k, start, outcome)` is called as each
+    converged run, and `attempts`: every attempt it ran, in order (the fields of ATTEMPT_KEYS).
+    `on_trial(k, start, outcome)` is called as each
     start's result is known (e.g. to log it)."""
     box = box or StartBox()
     if design is None:
