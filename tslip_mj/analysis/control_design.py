@@ -425,18 +425,33 @@ def handover_cost(
 START_CLEARANCE = 0.01  # m: the start apex is this far above the CoM height at which the foot touches down
 
 
-def start_touchdown_angle(speed: float, theta_des: float) -> float:
+def start_touchdown_angle(speed: float, theta_des: float, params: TSLIPParams | None = None) -> float:
     """Touch-down angle of the start (rad, from the ground): the paper's Table I literature values, 78 deg at
-    4 m/s to 71 deg at 10 m/s (linear in speed, clipped outside), read as the angle to the trunk's
-    perpendicular (theta_L - theta), i.e. plus the desired pitch theta_des. Not from any solved orbit."""
-    lit = 78.0 - 7.0 * (min(max(speed, 4.0), 10.0) - 4.0) / 6.0
-    return math.radians(lit) + theta_des
+    4 m/s to 71 deg at 10 m/s (a line in speed), read as the angle to the trunk's perpendicular (theta_L - theta),
+    i.e. plus the desired pitch theta_des. Not from any solved orbit.
+
+    Other morphologies (`params`) read the line at the Table-I-equivalent speed `equivalent_speed`: the speed at
+    which Table I's leg sweeps the same angle in its stance time, so that a short or soft leg starts flatter. At
+    Table I's morphology it is the speed itself. The angle is clipped to START_ANGLE_RANGE (deg)."""
+    v = equivalent_speed(speed, params) if params is not None else speed
+    lit = 78.0 - 7.0 * (v - 4.0) / 6.0
+    return math.radians(min(max(lit, START_ANGLE_RANGE[0]), START_ANGLE_RANGE[1])) + theta_des
+
+
+START_ANGLE_RANGE = (50.0, 85.0)  # deg: the start's touch-down angle to the trunk's perpendicular stays within
+
+
+def equivalent_speed(speed: float, params: TSLIPParams) -> float:
+    """The speed at which Table I's morphology has the same stance sweep v T / l0 as `params` at `speed`, with the
+    stance time T ~ sqrt(m / k) of the leg's spring: speed * (sqrt(m / k) / l0) / (sqrt(m / k) / l0 of Table I)."""
+    ref = TSLIPParams()
+    return speed * (math.sqrt(params.m / params.k) / params.l0) / (math.sqrt(ref.m / ref.k) / ref.l0)
 
 
 def start_state(params: TSLIPParams, speed: float, theta_des: float) -> tuple[ApexState, float]:
     """The documented start: apex at the target speed, trunk at the desired lean, zero pitch rate, touch-down
     angle `start_touchdown_angle`, height START_CLEARANCE above the CoM height of touch-down at that angle."""
-    td = start_touchdown_angle(speed, theta_des)
+    td = start_touchdown_angle(speed, theta_des, params)
     y = params.l0 * math.sin(td) + params.r_hc * math.cos(theta_des) + START_CLEARANCE
     return ApexState(y=y, x_dot=speed, theta=theta_des, theta_dot=0.0), td
 
@@ -446,7 +461,7 @@ def start_touchdown(params: TSLIPParams, speed: float, theta_des: float, apex: A
     (`start_touchdown_angle`), made steeper or flatter only as far as needed for the foot to be START_CLEARANCE
     above the ground at the start (a low start flattens the leg, so that the first touch-down comes after the
     apex). ValueError if even a horizontal leg does not clear the ground."""
-    td = start_touchdown_angle(speed, theta_des)
+    td = start_touchdown_angle(speed, theta_des, params)
     hip_y = apex.y - params.r_hc * math.cos(apex.theta)
     room = (hip_y - START_CLEARANCE) / params.l0
     if room <= 0.0:

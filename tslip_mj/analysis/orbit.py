@@ -152,9 +152,10 @@ def solve_orbit(
     return _solve(params, speed, r_vp, theta_des, config, guess, controller, tol, max_iter, sec)
 
 
-CONTINUATION_MIN_STEP = 1.0 / 64  # the smallest step of the continuation parameter s in [0, 1] of one leg
-CONTINUATION_MAX_SOLVES = 40  # per path
+CONTINUATION_MIN_STEP = 1.0 / 4096  # the smallest step of the continuation parameter s in [0, 1] of one leg
+CONTINUATION_MAX_SOLVES = 60  # per path
 CLEARANCE_LIMIT = 1e-3  # m: a stall with the foot this close to the ground at the apex is the gait's edge
+HIGH_APEX = 2.0  # leg lengths: a stall with the apex higher than this says so (the hop grew along the path)
 
 
 def continued_orbit(
@@ -224,20 +225,25 @@ def continued_orbit(
 
 def _continue(path, g: Gait, speed, config, controller, tol, max_iter, section, solves: int):
     """Follow the legs of one continuation path from orbit g; (the orbit or None, solves so far, map evaluations,
-    why it stalled)."""
+    why it stalled). Along a leg each guess is the secant through the last two orbits, extrapolated to the next s
+    (the last orbit itself at the leg's first step)."""
     evaluations, budget = 0, solves + CONTINUATION_MAX_SOLVES
     for n_leg, (what, at) in enumerate(path):
         last = n_leg == len(path) - 1
-        s, ds = 0.0, 0.25
+        s, ds, behind = 0.0, 0.25, None  # behind: (s, unknowns) of the orbit before g on this leg
         while s < 1.0 and solves < budget:
             s1 = min(1.0, s + ds)
             p1, th1, r1 = at(s1)
-            vp = g.theta_vp if g.r_vp != 0.0 else (-th1 if r1 > 0 else 0.0)
+            z = _orbit_unknowns(g, th1, r1)
+            if behind is not None:
+                z = z + (z - behind[1]) * (s1 - s) / (s - behind[0])
+            guess = (ApexState(y=z[0], x_dot=speed, theta=z[1], theta_dot=z[2]), z[3], z[4])
             ctrl = controller if (s1 == 1.0 and last) else None
-            g1 = _solve(p1, speed, r1, th1, config, (g.apex, g.theta_td, vp), ctrl, tol, max_iter, section)
+            g1 = _solve(p1, speed, r1, th1, config, guess, ctrl, tol, max_iter, section)
             solves += 1
             evaluations += g1.map_evaluations
             if g1.ok:
+                behind = (s, _orbit_unknowns(g, th1, r1))
                 s, g, ds = s1, g1, min(2 * ds, 0.5)
             elif ds / 2 < CONTINUATION_MIN_STEP:
                 break
@@ -252,8 +258,18 @@ def _continue(path, g: Gait, speed, config, controller, tol, max_iter, section, 
                     f"{math.degrees(-g.theta_des):.3g} deg, r_VP {g.r_vp:+.3g} m): the edge of the gaits whose leg is "
                     "set at its touch-down angle at the apex"
                 )
+            elif g.apex.y > HIGH_APEX * g.params.l0:
+                why += f" with the apex {g.apex.y:.3g} m high ({g.apex.y / g.params.l0:.2g} leg lengths): the hop grew"
             return None, solves, evaluations, why
     return g, solves, evaluations, ""
+
+
+def _orbit_unknowns(g: Gait, theta_des: float, r_vp: float) -> np.ndarray:
+    """(apex y, theta, theta_dot, theta_td, theta_vp) of orbit g, as the guess at a condition with this lean and
+    r_VP (a VP that leaves the CoM starts on the world vertical, `phase1_vp_angle`'s rule)."""
+    vp = g.theta_vp if g.r_vp != 0.0 else (-theta_des if r_vp > 0 else 0.0)
+    a = g.apex
+    return np.array([a.y, a.theta, a.theta_dot, g.theta_td, vp])
 
 
 def _moves(k: int, params, base, names, r_vp: float, theta_des: float) -> bool:
