@@ -135,6 +135,48 @@ def test_start_touchdown_clears_the_ground_from_any_start():
         cd.start_touchdown(p, 5.0, TD, a0._replace(y=0.1))
 
 
+def test_start_angle_is_table_i_s_line_at_table_i_morphology():
+    p = TSLIPParams()
+    for v in (4.0, 5.5, 7.0, 10.0):
+        assert cd.equivalent_speed(v, p) == v
+        assert cd.start_touchdown_angle(v, TD, p) == cd.start_touchdown_angle(v, TD)
+    assert math.degrees(cd.start_touchdown_angle(4.0, 0.0)) == pytest.approx(78.0)
+    assert math.degrees(cd.start_touchdown_angle(10.0, 0.0)) == pytest.approx(71.0)
+    short = p.replace(l0=0.5, r_hc=0.05)  # half the leg sweeps twice the angle: read at twice the speed
+    assert cd.equivalent_speed(4.0, short) == pytest.approx(8.0)
+    assert cd.start_touchdown_angle(4.0, TD, short) == pytest.approx(cd.start_touchdown_angle(8.0, TD))
+    long = p.replace(l0=1.3)  # a smaller sweep keeps the line's angle (the line is at the steep edge)
+    assert cd.start_touchdown_angle(7.0, TD, long) == cd.start_touchdown_angle(7.0, TD)
+
+
+@pytest.mark.parametrize(
+    "speed,lean_deg,morphology",
+    [
+        (9.935, 8.86, {"m": 69.151, "J": 6.172, "k": 13264.268, "l0": 0.713, "r_hc": 0.099}),
+        (7.999, 9.15, {"m": 93.575, "J": 4.676, "k": 18657.284, "l0": 0.826, "r_hc": 0.112}),
+    ],
+)
+def test_start_angle_scaled_to_a_short_leg_completes_the_first_step(speed, lean_deg, morphology):
+    """A short, soft leg at speed: with Table I's angle the first stance ends falling (no apex after take-off);
+    read at the leg's equivalent speed the start is flatter and its first step reaches an apex."""
+    from tslip_mj.analysis.orbit import ReturnMap
+    from tslip_mj.core.status import Status
+
+    p = TSLIPParams(**morphology).replace(c=default_damping(speed))
+    th = -math.radians(lean_deg)
+
+    def first_step(td: float) -> Status:
+        y = p.l0 * math.sin(td) + p.r_hc * math.cos(th) + cd.START_CLEARANCE
+        start = ApexState(y=y, x_dot=speed, theta=th, theta_dot=0.0)
+        return ReturnMap(p, 0.2).step(start, td, -th).status
+
+    scaled = cd.start_touchdown_angle(speed, th, p)
+    assert scaled < cd.start_touchdown_angle(speed, th) - math.radians(2.5)
+    assert first_step(cd.start_touchdown_angle(speed, th)) is Status.NO_APEX
+    assert first_step(scaled) is Status.OK
+    assert cd.start_state(p, speed, th)[1] == scaled
+
+
 def test_start_points_fill_the_box_and_repeat_for_a_seed():
     p = TSLIPParams(c=default_damping(7.0))
     a0, _ = cd.start_state(p, 7.0, TD)
@@ -234,3 +276,15 @@ def test_robust_starts_rejects_a_bad_count(value, capsys):
     with pytest.raises(SystemExit) as e:
         main(["robust", "--speed", "5", "--r-vp", "0", "--starts", value])
     assert e.value.code == 2 and "--starts" in capsys.readouterr().err
+
+
+def test_both_continuation_paths_locate_the_clearance_edge():
+    """A sampled morphology with the linear damper and a lean of 3.4 deg: no running orbit is found, and each
+    path from Table I (all at once, and in legs) follows its family to within 1 mm of the edge where the foot
+    touches the ground at the apex, and says so (a guess from the last orbit alone stalls short of it)."""
+    p = TSLIPParams(m=67.201, J=3.779, k=14723.785, l0=1.067, r_hc=0.108, damping="linear", c=28.511)
+    g = solve_orbit(p, 9.61, -0.4, -math.radians(3.387))
+    assert not g.ok
+    paths = g.reason.split("continued from Table I ")[1].split("; in legs: ")
+    assert len(paths) == 2 and paths[0].startswith("all at once"), g.reason
+    assert all("mm above the ground at the apex" in path for path in paths), g.reason

@@ -430,10 +430,14 @@ def start_touchdown_angle(speed: float, theta_des: float, params: TSLIPParams | 
     4 m/s to 71 deg at 10 m/s (a line in speed), read as the angle to the trunk's perpendicular (theta_L - theta),
     i.e. plus the desired pitch theta_des. Not from any solved orbit.
 
-    Other morphologies (`params`) read the line at the Table-I-equivalent speed `equivalent_speed`: the speed at
-    which Table I's leg sweeps the same angle in its stance time, so that a short or soft leg starts flatter. At
-    Table I's morphology it is the speed itself. The angle is clipped to START_ANGLE_RANGE (deg)."""
-    v = equivalent_speed(speed, params) if params is not None else speed
+    A morphology (`params`) whose leg sweeps a larger angle in its stance than Table I's at this speed (shorter,
+    softer or heavier: `equivalent_speed` above `speed`) reads the line at its equivalent speed, a flatter angle.
+    The line is at the steep edge of the angles whose first step completes (docs/conventions.md), so a leg with a
+    smaller sweep keeps the line's angle rather than a steeper one. Table I's speed is clipped to the line's
+    4-10 m/s, and the angle to START_ANGLE_RANGE (deg)."""
+    v = min(max(speed, 4.0), 10.0)  # (the line's own speeds; clipped outside)
+    if params is not None:
+        v = max(v, equivalent_speed(speed, params))
     lit = 78.0 - 7.0 * (v - 4.0) / 6.0
     return math.radians(min(max(lit, START_ANGLE_RANGE[0]), START_ANGLE_RANGE[1])) + theta_des
 
