@@ -75,16 +75,28 @@ def sample_conditions(n: int, seed: int = 0, box: ParameterBox | None = None) ->
 
 
 def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dict:
-    """The orbit and the designed procedure at one condition: the outcome as a dict."""
+    """The orbit and the designed procedure at one condition: the outcome as a dict, with the orbit's touch-down
+    angle, apex and foot clearance at the apex, the start that ran, and every attempt in order (`steps`: per
+    phase-1 stage, then phase 2)."""
     from .procedure import run_paper_procedure
 
     t0 = time.perf_counter()
     res = run_paper_procedure(cond.params, cond.speed, cond.r_vp, cond.theta_des, config)
+    from .orbit import apex_clearance
+
     orbit = res.orbit
     g = res.gait
+    proc = g.procedure or {}
+    about_orbit = {"status": str(orbit.status), "reason": orbit.reason}
+    if orbit.ok:
+        about_orbit |= {
+            "theta_td_deg": math.degrees(orbit.theta_td),
+            "apex_y_m": float(orbit.apex.y),
+            "apex_clearance_mm": 1e3 * apex_clearance(orbit),
+        }
     return {
         "condition": cond.describe(),
-        "orbit": {"status": str(orbit.status), "reason": orbit.reason},
+        "orbit": about_orbit,
         "has_orbit": bool(orbit.ok),
         "reached": bool(g.ok),
         "status": str(g.status),
@@ -93,6 +105,14 @@ def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dic
         "steps": int(g.controller_steps),
         "first_attempt": bool((g.procedure or {}).get("first_attempt", False)),
         "orbit_error": res.orbit_error or None,
+        "start": proc.get("start"),
+        "attempts": [
+            {
+                k: a.get(k)
+                for k in ("index", "mode", "variant", "startup_limits", "startup_stage", "status", "reason", "steps")
+            }
+            for a in proc.get("attempts", [])
+        ],
         "seconds": round(time.perf_counter() - t0, 2),
     }
 
@@ -125,7 +145,10 @@ def run_sample(n: int, out, seed: int = 0, workers: int = 1, on_done=None) -> di
             fileio.write_json(paths[k], results[k])
             if on_done is not None:
                 on_done(k, results[k])
-    summary = {"n": n, "seed": seed, "box": _box_dict(), "rates": rates(results), "outcomes": results}
+    from ..study.spec import git_commit
+
+    summary = {"n": n, "seed": seed, "code": git_commit(), "box": _box_dict(), "rates": rates(results)}
+    summary["outcomes"] = results
     fileio.write_json(out / "parameter_sample.json", summary)
     return summary
 
