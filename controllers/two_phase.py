@@ -115,9 +115,12 @@ class TwoPhaseParams:
     @property
     def variant(self) -> str:
         """ "paper" (one PID stage, Eq. 7), "+dw" (pitch-rate term in the adaptation), "+ladder" (several PID
-        stages in phase 1), "+vpramp" (the start-up ramp of the VP radius)."""
+        stages in phase 1), "+vpramp" (the start-up ramp of the VP radius), "+slowtd" (a limit on the touch-down
+        angle's change per step below TD_RATE_MAX)."""
         v = "paper" if self.k_w == 0.0 else "paper+dw"
-        return v + ("+ladder" if len(self.stages) > 1 else "") + ("+vpramp" if self.vp_ramp_steps else "")
+        slow = self.td_rate_max is not None and self.td_rate_max < TD_RATE_MAX
+        v += ("+ladder" if len(self.stages) > 1 else "") + ("+vpramp" if self.vp_ramp_steps else "")
+        return v + ("+slowtd" if slow else "")
 
     # read by the gait records (compatibility with PaperControllerParams)
     @property

@@ -85,13 +85,14 @@ def test_vp_ramp_moves_the_vp_out_from_the_com_over_the_first_steps():
         _controller(vp_ramp_steps=-1)
 
 
-def test_attempts_run_in_passes_limits_then_stage_then_free():
+def test_attempts_run_in_passes_limits_then_stage_then_slow_then_free():
     from types import SimpleNamespace
 
     from tslip_mj.analysis.procedure import attempt_order, pass_params
 
     design = SimpleNamespace(plan=[("best", "paper"), ("stiff", "paper")])
-    assert attempt_order(design) == [(0, "limits"), (1, "limits"), (0, "stage"), (1, "stage"), (0, "free"), (1, "free")]
+    order = [(k, mode) for mode in ("limits", "stage", "slow", "free") for k in (0, 1)]
+    assert attempt_order(design) == order
     assert attempt_order(design, ("free", "limits")) == [(0, "limits"), (1, "limits"), (0, "free"), (1, "free")]
     with pytest.raises(ValueError, match="passes = 'ramp'"):
         attempt_order(design, ("ramp",))
@@ -102,6 +103,26 @@ def test_attempts_run_in_passes_limits_then_stage_then_free():
     assert pass_params(tp, "free").td_rate_max is None and pass_params(tp, "free").leg_l0 is None
     assert pass_params(pass_params(tp, "free"), "free") is None  # nothing left to take off
     assert pass_params(tp, "limits") is tp and pass_params(None, "stage") is None
+    slow = pass_params(tp, "slow")
+    assert slow.td_rate_max == pytest.approx(math.radians(1.5)) and slow.leg_l0 == tp.leg_l0
+    assert slow.vp_ramp_steps == 0 and slow.variant == tp.variant + "+slowtd" and slow.variant in cd.VARIANTS
+    assert "+slowtd" not in tp.variant and "+slowtd" not in stage.variant
+
+
+@pytest.mark.slow
+def test_slow_pass_reaches_a_start_the_rate_limit_holds_in_a_period_two_cycle():
+    """10 m/s, VP 0.6 m above the CoM, a start 9 % fast (seed 1 of the start box): with a 3 deg limit every
+    attempt's phase 1 locks into a period-2 cycle on the limit. With 1.5 deg per step (the slow pass) an attempt
+    reaches the orbit; the record names the pass and the variant."""
+    p = TSLIPParams(c=default_damping(10.0))
+    th, thd = math.radians(-10.833480264991522), math.radians(16.060534939169884)
+    start = ApexState(y=1.0169970684601624, x_dot=10.895746435970068, theta=th, theta_dot=thd)
+    res = run_paper_procedure(p, 10.0, 0.6, start=start, passes=("slow",))
+    assert res.gait.ok, res.gait.reason
+    ran = res.gait.procedure["attempts"]
+    assert all(a["pass"] == "slow" for a in ran) and "+slowtd" in res.gait.controller_variant
+    assert res.gait.controller_variant in cd.VARIANTS
+    assert abs(res.gait.apex.y - res.orbit.apex.y) < 1e-5
 
 
 @pytest.mark.slow

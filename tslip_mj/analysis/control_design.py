@@ -68,7 +68,9 @@ DESIGN_TIMESTEP = 1e-3  # s: orbits and Jacobians for the gain design are comput
 PHASE1_TOL = 1e-10  # max-norm residual of a VP + PID stage's orbit
 PHASE1_ACCEPT = 1e-7  # a stage orbit whose Newton run ends above PHASE1_TOL but below this is still used
 VARIANTS = ("paper", "paper+dw", "paper+ladder", "paper+dw+ladder")
-VARIANTS += tuple(v + "+vpramp" for v in VARIANTS)  # "+vpramp": behind the start-up stage (`procedure.PASSES`)
+_BASE = VARIANTS
+VARIANTS += tuple(v + "+vpramp" for v in _BASE)  # "+vpramp": behind the start-up stage (`procedure.PASSES`)
+VARIANTS += tuple(v + "+slowtd" for v in _BASE)  # "+slowtd": the slow pass's limit on the touch-down angle
 VARIANTS += tuple(v + "+startup" for v in VARIANTS)  # "+startup": a start-up limit acted on the touch-down angle
 
 

@@ -79,12 +79,14 @@ def without_startup_limits(tp: TwoPhaseParams) -> TwoPhaseParams:
     return dataclasses.replace(tp, td_rate_max=None, leg_l0=None)
 
 
-PASSES = ("limits", "stage", "free")
+PASSES = ("limits", "stage", "slow", "free")
 """The passes over the design's attempts, in order: "limits", each attempt with its start-up limits; "stage", for a
-start none of them carries to the gait, each attempt behind the start-up stage (`startup_stage`); "free", the
-same attempts without any start-up limit (at a few starts the limits hold the touch-down angle back too long)."""
+start none of them carries to the gait, each attempt behind the start-up stage (`startup_stage`); "slow", each
+attempt with the touch-down angle's change limited to SLOW_TD_RATE per step (`slow_touchdown`); "free", the same
+attempts without any start-up limit (at a few starts the limits hold the touch-down angle back too long)."""
 STAGE_RAMP_STEPS = 10  # steps of the start-up stage's VP ramp (from the CoM out to r_VP)
 STAGE_TD_RATE = math.radians(6.0)  # rad: the start-up stage's limit on the change of the touch-down angle per step
+SLOW_TD_RATE = math.radians(1.5)  # rad: the slow pass's limit on the change of the touch-down angle per step
 
 
 def attempt_order(design: ControllerDesign, passes: tuple[str, ...] = PASSES) -> list[tuple[int, str]]:
@@ -105,6 +107,14 @@ def startup_stage(tp: TwoPhaseParams) -> TwoPhaseParams:
     return dataclasses.replace(tp, vp_ramp_steps=ramp, td_rate_max=STAGE_TD_RATE)
 
 
+def slow_touchdown(tp: TwoPhaseParams) -> TwoPhaseParams:
+    """The attempt of the slow pass: the touch-down angle may change by SLOW_TD_RATE per step (half the limits
+    pass's). At 10 m/s, r_VP = +0.6, a start 9 % fast locks the loop into a period-2 cycle on the 3 deg limit (the
+    angle alternating 55.7/58.7 deg, the speed 9.6/9.8 m/s) in every attempt of the first two passes; released
+    from that cycle, the loop falls within a few steps. The clearance limit stays; variant "+slowtd"."""
+    return dataclasses.replace(tp, td_rate_max=SLOW_TD_RATE)
+
+
 def pass_params(tp: TwoPhaseParams | None, mode: str) -> TwoPhaseParams | None:
     """The attempt's parameters in a pass of `PASSES`; None where the pass has nothing to change (no limits to take
     off, or no controller)."""
@@ -112,6 +122,8 @@ def pass_params(tp: TwoPhaseParams | None, mode: str) -> TwoPhaseParams | None:
         return None
     if mode == "stage":
         return startup_stage(tp)
+    if mode == "slow":
+        return slow_touchdown(tp)
     if mode == "free":
         return without_startup_limits(tp) if has_startup_limits(tp) else None
     return tp
@@ -192,6 +204,7 @@ def run_paper_procedure(
                 "status": status,
                 "reason": run.reason,
                 "steps": counts,
+                "pass": mode,
                 "startup_limits": mode != "free",
                 "startup_stage": mode == "stage",
                 "startup_limited_steps": run.controller.limited_steps,

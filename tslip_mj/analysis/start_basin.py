@@ -29,6 +29,7 @@ REACH_TOL_Y = 1e-5  # m: a converged run's apex height off the orbit's
 REACH_TOL_DEG = 1e-3  # deg: its touch-down and VP angles off the orbit's
 ATTEMPT_KEYS = (
     "attempt",
+    "pass",
     "startup_limits",
     "startup_stage",
     "variant",
@@ -132,6 +133,7 @@ def start_basin(
             if run.controller.limited_steps:
                 last[i]["variant"] += "+startup"
             last[i]["startup_limited_steps"] = run.controller.limited_steps
+            last[i]["pass"] = mode
             last[i]["startup_limits"] = mode != "free"
             last[i]["startup_stage"] = mode == "stage"
             tried[i].append({k: last[i][k] for k in ATTEMPT_KEYS})
