@@ -246,3 +246,28 @@ def test_outputs_refuse_a_robustness_table_with_wrong_types(study, tmp_path, cap
         assert code == 2, err
         assert f"{table}: line 2, column step_down_max_m = 'abc': expected a finite number" in err, err
         assert "rerun `tslip study --robust` to rebuild it" in err
+
+
+def test_reuse_stale_keeps_the_other_codes_robustness_and_runs_the_missing_one(study, tmp_path, monkeypatch):
+    """A folder made by other sources, one condition's robustness test missing: with --reuse-stale the sweep is
+    kept, the saved test is kept (its key is the other code's), and only the missing one runs."""
+    out = _copy(study, tmp_path / "s")
+    old_key = tasks.robust_key(SPEC, 4, 0)
+    for cid in ("v05.00_r+0.000", "v05.00_r-0.200"):
+        fileio.write_json(robust_table.robust_path(out, cid), robust_record(cid, old_key))
+    robust_table.robust_path(out, "v05.00_r-0.200").unlink()
+    monkeypatch.setattr(spec_module, "source_digest", lambda: "0123456789abcdef")  # this is other code now
+    assert tasks.robust_key(SPEC, 4, 0) != old_key
+    ran: list[str] = []
+
+    def fake_robust_task(spec, v, r, c, root, trials, seed):
+        cid = storage.condition_id(v, r)
+        ran.append(cid)
+        fileio.write_json(robust_table.robust_path(Path(root), cid), robust_record(cid, tasks.robust_key(spec, 4, 0)))
+        return cid
+
+    monkeypatch.setattr(runner, "robust_task", fake_robust_task)
+    study_in_threads(out, progress=False, reuse_stale=True, robust=runner.RobustOptions(trials=4))
+    assert ran == ["v05.00_r-0.200"]
+    rows = robust_table.read_robust_table(out / "robustness.csv")
+    assert sorted(r["condition_id"] for r in rows) == ["v05.00_r+0.000", "v05.00_r-0.200"]

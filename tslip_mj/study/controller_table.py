@@ -52,8 +52,9 @@ def controller_key(inputs_hash: str) -> str:
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def read_controller(root: Path, cid: str, key: str, on_problem=None) -> dict | None:
-    """The saved controller result of a condition with this key, or None (missing, other key, or broken)."""
+def read_controller(root: Path, cid: str, key: str | tuple[str, ...], on_problem=None) -> dict | None:
+    """The saved controller result of a condition with this key (or one of several accepted keys), or None
+    (missing, other key, or broken)."""
     return read_keyed(
         controller_path(root, cid), "controller_key", key,
         lambda rec: None if all(isinstance(rec.get(run), dict) for run in RUNS) else "not a complete controller result",

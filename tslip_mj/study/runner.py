@@ -202,11 +202,11 @@ def run_study(
                 "wait for it to finish or choose another --out folder"
             ) from None
         try:
-            table = _run_locked(spec, out, executor, progress, extras, reuse_stale)
+            table, hashes = _run_locked(spec, out, executor, progress, extras, reuse_stale)
             if robust is not None:
-                _run_robust(spec, out, executor, progress, robust)
+                _run_robust(spec, out, executor, progress, robust, hashes)
             if controller:
-                _run_controller(spec, out, executor, progress)
+                _run_controller(spec, out, executor, progress, hashes)
             return table
         finally:
             lock.release()
@@ -215,10 +215,11 @@ def run_study(
             shutdown_executor(executor, client)
 
 
-def _pass(spec, out, executor, progress, desc: str, what: str, read_saved, task, args=()) -> list[dict]:
-    """One pass over every condition that has a gait: `task(spec, v, r, c, out, *args)` in the executor where
-    `read_saved(out, cid, on_problem)` has no result, then the saved records in the grid's order. A task that raises
-    is named on stderr; the others go on (that condition has no row)."""
+def _pass(spec, out, executor, progress, desc: str, what: str, read_saved, task, hashes, args=()) -> list[dict]:
+    """One pass over every condition that has a gait (a result under one of the accepted input `hashes`):
+    `task(spec, v, r, c, out, *args)` in the executor where `read_saved(out, cid, on_problem)` has no result, then
+    the saved records in the grid's order. A task that raises is named on stderr; the others go on (that condition
+    has no row)."""
     from tqdm import tqdm
 
     def problem(m: str) -> None:
@@ -227,7 +228,7 @@ def _pass(spec, out, executor, progress, desc: str, what: str, read_saved, task,
     todo, done = [], []
     for v, r in spec.conditions:
         cid = storage.condition_id(v, r)
-        rec = storage.read_result(out, cid, (spec.inputs_hash(),))
+        rec = storage.read_result(out, cid, hashes)
         if rec is None or rec["status"] != Status.OK:
             continue
         if read_saved(out, cid, problem):
@@ -254,31 +255,35 @@ def _pass(spec, out, executor, progress, desc: str, what: str, read_saved, task,
     return [rec for rec in saved if rec is not None]
 
 
-def _run_robust(spec, out, executor, progress, options: RobustOptions) -> Path:
-    """The robustness test of every condition that has a gait, then robustness.csv from the saved results."""
-    key = robust_key(spec, options.trials, options.seed)
+def _run_robust(spec, out, executor, progress, options: RobustOptions, hashes: tuple[str, ...]) -> Path:
+    """The robustness test of every condition that has a gait, then robustness.csv from the saved results. A saved
+    test is kept if its key is that of one of the accepted input `hashes` (with --reuse-stale, the other code's)."""
+    keys = tuple(robust_key(spec, options.trials, options.seed, h) for h in hashes)
     recs = _pass(
         spec, out, executor, progress, "robustness", "robustness",
-        lambda root, cid, on_problem: robust_table.read_robust(root, cid, key, on_problem=on_problem),
-        robust_task, (options.trials, options.seed),
+        lambda root, cid, on_problem: robust_table.read_robust(root, cid, keys, on_problem=on_problem),
+        robust_task, hashes, (options.trials, options.seed),
     )  # fmt: skip
     return robust_table.write_robust_table(out / robust_table.ROBUST_TABLE_FILE, recs)
 
 
-def _run_controller(spec, out, executor, progress) -> Path:
-    """The controller runs (`controller_table.RUNS`) of every condition that has a gait, then controller.csv."""
+def _run_controller(spec, out, executor, progress, hashes: tuple[str, ...]) -> Path:
+    """The controller runs (`controller_table.RUNS`) of every condition that has a gait, then controller.csv; saved
+    runs are kept as in `_run_robust`."""
     from . import controller_table as ct
 
-    key = ct.controller_key(spec.inputs_hash())
+    keys = tuple(ct.controller_key(h) for h in hashes)
     recs = _pass(
         spec, out, executor, progress, "controller", "controller runs",
-        lambda root, cid, on_problem: ct.read_controller(root, cid, key, on_problem=on_problem),
-        ct.controller_task,
+        lambda root, cid, on_problem: ct.read_controller(root, cid, keys, on_problem=on_problem),
+        ct.controller_task, hashes,
     )  # fmt: skip
     return ct.write_controller_table(out / ct.CONTROLLER_TABLE_FILE, recs)
 
 
-def _run_locked(spec, out, executor, progress, extras, reuse_stale) -> Path:
+def _run_locked(spec, out, executor, progress, extras, reuse_stale) -> tuple[Path, tuple[str, ...]]:
+    """The sweep: results.csv, and the input hashes whose results it accepted (this code's, and with `reuse_stale`
+    the folder's)."""
     conditions, accepted, notice = check_manifest(out, spec, reuse_stale)
     hashes = (spec.inputs_hash(), *accepted)
     bar = Progress(len(spec.speeds), len(spec.conditions), enabled=progress)
@@ -361,7 +366,8 @@ def _run_locked(spec, out, executor, progress, extras, reuse_stale) -> Path:
         bar.close()
     for e in errors:
         print(f"tslip study: {e}", file=sys.stderr)
-    return tables.write_table(out / storage.TABLE_FILE, table_records(out, spec, conditions, hashes, finished))
+    table = table_records(out, spec, conditions, hashes, finished)
+    return tables.write_table(out / storage.TABLE_FILE, table), hashes
 
 
 def damping_problem(root: Path, speed: float, hashes: tuple[str, ...], on_problem) -> None:

@@ -211,17 +211,20 @@ def read_json(path: Path) -> dict | None:
 SERIES_KEYS = (*SERIES_FIELDS, "r_vp", "theta_vp", "theta_td")
 
 
-def read_keyed(path: Path, key_field: str, key: str, problem, redo: str, on_problem=None) -> dict | None:
-    """A saved result at `path` computed with `key` (its `key_field`), or None: missing, another key, unreadable,
-    or `problem(rec)` names what is wrong with it; the last two are told to `on_problem` with `redo` (what follows:
-    "the robustness test is run again")."""
+def read_keyed(
+    path: Path, key_field: str, key: str | tuple[str, ...], problem, redo: str, on_problem=None
+) -> dict | None:
+    """A saved result at `path` computed with `key` (its `key_field`; or any of several accepted keys), or None:
+    missing, another key, unreadable, or `problem(rec)` names what is wrong with it; the last two are told to
+    `on_problem` with `redo` (what follows: "the robustness test is run again")."""
+    keys = (key,) if isinstance(key, str) else tuple(key)
     try:
         rec = read_json(path)
     except UnreadableFile as e:
         if on_problem is not None:
             on_problem(f"{e}: {redo}")
         return None
-    if rec is None or rec.get(key_field) != key:
+    if rec is None or rec.get(key_field) not in keys:
         return None
     found = problem(rec)
     if found:

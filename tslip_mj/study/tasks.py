@@ -273,8 +273,9 @@ def extras_task(
     return cid
 
 
-def robust_key(spec: StudySpec, trials: int, seed: int) -> str:
-    """What a robustness result depends on: the study's inputs and the test's settings."""
+def robust_key(spec: StudySpec, trials: int, seed: int, inputs_hash: str | None = None) -> str:
+    """What a robustness result depends on: the study's inputs (`inputs_hash`, by default this code's) and the
+    test's settings."""
     import hashlib
     import json
 
@@ -282,7 +283,7 @@ def robust_key(spec: StudySpec, trials: int, seed: int) -> str:
     from ..analysis import robust
 
     settings = {
-        "inputs": spec.inputs_hash(),
+        "inputs": inputs_hash or spec.inputs_hash(),
         "trials": trials,
         "seed": seed,
         "ranges": dataclasses.asdict(robust.BasinRanges()),
