@@ -32,7 +32,7 @@ def test_a_sampled_condition_records_its_orbit_start_and_attempts():
     assert rec["orbit"]["apex_clearance_mm"] > 0.0 and 40.0 < rec["orbit"]["theta_td_deg"] < 90.0
     td = cd.start_touchdown_angle(cond.speed, cond.theta_des, cond.params)
     assert rec["start"]["theta_td_deg"] == pytest.approx(math.degrees(td))
-    assert rec["attempts"] and rec["attempts"][-1]["status"] == "ok"
+    assert rec["attempts"] and rec["attempts"][-1]["status"] == "ok" and rec["attempts"][-1]["pass"] == "limits"
     assert sum(rec["attempts"][-1]["steps"]) == rec["steps"] > 0
     assert all(a["status"] != "ok" for a in rec["attempts"][:-1])
     assert rec["orbit_error"]["y_m"] < 1e-5

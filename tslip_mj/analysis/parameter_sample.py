@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from ..core.params import SimConfig, TSLIPParams
 
 PAPER_R_VP = (-0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6)
+ATTEMPT_FIELDS = ("index", "pass", "mode", "variant", "startup_limits", "startup_stage", "status", "reason", "steps")
+"""What a sampled condition's record keeps of each attempt of the procedure (`procedure.describe`)."""
 
 
 @dataclass(frozen=True)
@@ -106,13 +108,7 @@ def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dic
         "first_attempt": bool((g.procedure or {}).get("first_attempt", False)),
         "orbit_error": res.orbit_error or None,
         "start": proc.get("start"),
-        "attempts": [
-            {
-                k: a.get(k)
-                for k in ("index", "mode", "variant", "startup_limits", "startup_stage", "status", "reason", "steps")
-            }
-            for a in proc.get("attempts", [])
-        ],
+        "attempts": [{k: a.get(k) for k in ATTEMPT_FIELDS} for a in proc.get("attempts", [])],
         "seconds": round(time.perf_counter() - t0, 2),
     }
 

@@ -184,6 +184,7 @@ def run_paper_procedure(
                 {
                     "variant": att.phase2.variant,
                     "mode": att.mode,
+                    "pass": mode,
                     "status": Status.NOT_CONVERGED,
                     "reason": "no stable phase-1 stage (no PID rung's loop made stable by the gain search)",
                     "steps": [],
