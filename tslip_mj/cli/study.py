@@ -131,8 +131,9 @@ def study_command(
 ) -> StudyRun:
     """The sweep (resumable), then the figures side by side in the same workers, then the claims report.
 
-    `StudyRun.timings` holds the wall time of each part: start (the workers started, the modules imported), sweep,
-    figures, report, and stop (the workers ended)."""
+    `StudyRun.timings` holds the wall time of each part: start (the workers started, the modules imported), sweep
+    (named "sweep + robustness + controller runs" with what ran with it), figures, report, and stop (the workers
+    ended)."""
     t0 = time.monotonic()
     from ..study.layout import check_out
     from ..study.workers import shutdown_executor, start_workers
@@ -159,7 +160,8 @@ def study_command(
             progress=progress,
             controller=controller,
         )
-        timings["sweep"] = time.monotonic() - t
+        part = " + ".join(["sweep"] + ["robustness"] * (robust is not None) + ["controller runs"] * controller)
+        timings[part] = time.monotonic() - t  # "sweep", or what ran with it (the runner does them in one call)
         rows = read_table(table)
         if figures:
             report = outputs(out, executor, timings, progress)
