@@ -80,11 +80,11 @@ def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dic
     """The orbit and the designed procedure at one condition: the outcome as a dict, with the orbit's touch-down
     angle, apex and foot clearance at the apex, the start that ran, and every attempt in order (`steps`: per
     phase-1 stage, then phase 2)."""
+    from .orbit import apex_clearance
     from .procedure import run_paper_procedure
 
     t0 = time.perf_counter()
     res = run_paper_procedure(cond.params, cond.speed, cond.r_vp, cond.theta_des, config)
-    from .orbit import apex_clearance
 
     orbit = res.orbit
     g = res.gait

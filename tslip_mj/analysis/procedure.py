@@ -5,12 +5,14 @@
 1. Design (`tslip_mj.analysis.design.design_controller`, a pure step): the orbit to reach, the stage orbits along
    the PID ladder, the adaptation-phase gains, the plan of attempts.
 2. Start (`control_design.start_state`): apex at the target speed, trunk at the desired lean, zero pitch rate,
-   touch-down angle from the paper's Table I, apex START_CLEARANCE above touch-down height. No solved orbit.
-3. Run each attempt through the one loop (`tslip_mj.analysis.loop.drive`): phase 1 (VP + PID, the stages end
-   when the apex state and touch-down angle have been within `switch_tol` of the stage orbit for `switch_steps`
-   steps), the hand-over, phase 2 (PID off, Eq. 7 [+ k_w] and the Raibert law, until the step-to-step change of
-   the apex state and both angles is below `settle_tol` for `settle_steps` steps). With the VP at the CoM there
-   is no VP angle and the PID torque vanishes on the orbit: the run ends with phase 1 settled to `settle_tol`.
+   touch-down angle from the paper's Table I (read at the leg's equivalent speed where the leg sweeps more than
+   Table I's), apex START_CLEARANCE above touch-down height. No solved orbit.
+3. Run the attempts in the passes of PASSES through the one loop (`tslip_mj.analysis.loop.drive`): phase 1
+   (VP + PID; a stage ends when the step-to-step change has been below its tolerance for `switch_steps` steps, or
+   with the orbit rule when the apex state and touch-down angle are that close to the stage's orbit), the
+   hand-over, phase 2 (PID off, Eq. 7 [+ k_w] and the Raibert law, until the step-to-step change of the apex state
+   and both angles is below `settle_tol` for `settle_steps` steps). With the VP at the CoM there is no VP angle and
+   the PID torque vanishes on the orbit: the run ends with phase 1 settled to `settle_tol`.
 4. The first attempt that converges is the result; all attempts are reported (`ProcedureResult.attempts`).
 """
 
