@@ -117,6 +117,12 @@ def slow_touchdown(tp: TwoPhaseParams) -> TwoPhaseParams:
     return dataclasses.replace(tp, td_rate_max=SLOW_TD_RATE)
 
 
+def pass_fields(mode: str) -> dict:
+    """What an attempt's record says of its pass: the pass, and whether its start-up limits were on and whether it
+    ran behind the start-up stage (both follow from the pass)."""
+    return {"pass": mode, "startup_limits": mode != "free", "startup_stage": mode == "stage"}
+
+
 def pass_params(tp: TwoPhaseParams | None, mode: str) -> TwoPhaseParams | None:
     """The attempt's parameters in a pass of `PASSES`; None where the pass has nothing to change (no limits to take
     off, or no controller)."""
@@ -186,7 +192,7 @@ def run_paper_procedure(
                 {
                     "variant": att.phase2.variant,
                     "mode": att.mode,
-                    "pass": mode,
+                    **pass_fields(mode),
                     "status": Status.NOT_CONVERGED,
                     "reason": "no stable phase-1 stage (no PID rung's loop made stable by the gain search)",
                     "steps": [],
@@ -207,9 +213,7 @@ def run_paper_procedure(
                 "status": status,
                 "reason": run.reason,
                 "steps": counts,
-                "pass": mode,
-                "startup_limits": mode != "free",
-                "startup_stage": mode == "stage",
+                **pass_fields(mode),
                 "startup_limited_steps": run.controller.limited_steps,
             }
         )

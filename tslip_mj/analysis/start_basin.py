@@ -23,7 +23,7 @@ from ..core.status import Status
 from . import control_design as cd
 from .design import ControllerDesign, design_controller
 from .loop import Run, drive_many
-from .procedure import attempt_order, pass_params
+from .procedure import attempt_order, pass_fields, pass_params
 
 REACH_TOL_Y = 1e-5  # m: a converged run's apex height off the orbit's
 REACH_TOL_DEG = 1e-3  # deg: its touch-down and VP angles off the orbit's
@@ -133,9 +133,7 @@ def start_basin(
             if run.controller.limited_steps:
                 last[i]["variant"] += "+startup"
             last[i]["startup_limited_steps"] = run.controller.limited_steps
-            last[i]["pass"] = mode
-            last[i]["startup_limits"] = mode != "free"
-            last[i]["startup_stage"] = mode == "stage"
+            last[i] |= pass_fields(mode)
             tried[i].append({k: last[i][k] for k in ATTEMPT_KEYS})
             if not reached:
                 still.append((i, td0))
