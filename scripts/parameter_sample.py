@@ -24,14 +24,25 @@ def main() -> None:
 
     def done(k: int, o: dict) -> None:
         c = o["condition"]
-        what = "reached" if o["reached"] else ("no orbit" if not o["has_orbit"] else f"not reached ({o['status']})")
+        if o["reached"]:
+            what = "reached"
+        elif not o["has_orbit"]:
+            what = "no orbit"
+        elif not o.get("stabilisable", True):
+            what = "no gains of the boxes make its loop stable"
+        else:
+            back = (o.get("from_orbit") or {}).get("reached")
+            what = f"not reached ({o['status']}); from the orbit's apex: {'reached' if back else 'not reached'}"
         print(f"{k:3d}: {c['speed']:.2f} m/s r_vp {c['r_vp']:+.1f} lean {c['lean_deg']:.1f} {c['damping']}: {what}")
 
     s = run_sample(a.n, a.out, a.seed, a.workers, on_done=done)
     r = s["rates"]
     print(
-        f"{r['with_orbit']}/{r['conditions']} conditions have a periodic orbit; the designed procedure reached "
-        f"{r['reached']}/{r['with_orbit']} of them ({r['first_attempt']} on the first attempt); {a.out}"
+        f"{r['with_orbit']}/{r['conditions']} conditions have a periodic orbit, {r['stabilisable']} of them one the "
+        f"controller's loops can be made stable at; the designed procedure reached {r['reached']}/{r['with_orbit']} "
+        f"({r['reached']}/{r['stabilisable']} of the stabilisable; {r['first_attempt']} on the first attempt); of "
+        f"the {r['missed_stabilisable']} stabilisable misses, {r['missed_reached_from_orbit']} reached from the "
+        f"orbit's own apex; {a.out}"
     )
 
 

@@ -220,3 +220,18 @@ def test_phase1_gains_keep_the_loop_faster_than_the_cap_where_the_box_allows(mon
     monkeypatch.setattr(cd, "PHASE1_RHO_CAP", 1.0)  # the cost alone
     g_free, rho_free, _ = cd.choose_phase1_gains(orb, p)
     assert rho_free > 0.99 and abs(g_free.k_xdot0) < abs(g.k_xdot0)
+
+
+def test_auto_keeps_eq7_when_the_pitch_rate_terms_search_ends_no_faster():
+    """(5 m/s, r_VP -0.2): Eq. 7's gains contract by 0.988 per step, above RHO_ACCEPT, and the "paper+dw" search
+    ended on k_vp = 0, a unit multiplier (the VP angle not adapted), although its box holds Eq. 7 at k_w = 0. The
+    a-priori law is then Eq. 7; "paper+dw" stays the choice where its gains are faster."""
+    c = default_damping(5.0)
+    orbit = solve_orbit(TSLIPParams(c=c), 5.0, -0.2, TD)
+    g_p = cd.Phase2Gains(0.05, RaibertGains(-0.1, -0.2, 0.0))
+    g_d = cd.Phase2Gains(0.0, RaibertGains(-0.1, -0.2, 0.0), -0.5)
+    slow_dw = {"paper": (g_p, 0.988, 0.92), "paper+dw": (g_d, 1.0, 1.0)}
+    assert design_phase2(orbit, TSLIPParams(c=c), "auto", dict(slow_dw)).variant == "paper"
+    fast_dw = {"paper": (g_p, 0.988, 0.92), "paper+dw": (g_d, 0.95, 0.9)}
+    assert design_phase2(orbit, TSLIPParams(c=c), "auto", dict(fast_dw)).variant == "paper+dw"
+    assert design_phase2(orbit, TSLIPParams(c=c), "paper+dw", dict(slow_dw)).variant == "paper+dw"  # asked for

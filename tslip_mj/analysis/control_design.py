@@ -63,6 +63,9 @@ PHASE2_BOX = {
 # Phase 1 runs down this ladder of PID gains (stiff trunk first; kd/kp = 0.1 s, ki = 0), factor sqrt(2) per rung,
 # from 2400 N m/rad to 300 N m/rad (the package's default PID, 600/60, is on it).
 PID_LADDER: tuple[PIDGains, ...] = tuple(PIDGains(2400.0 * 2 ** (-j / 2), 240.0 * 2 ** (-j / 2), 0.0) for j in range(7))
+RHO_STABLE = 0.999
+"""A linearised loop whose spectral radius is at least this is not stable: it has no finite transient cost, and
+no gains whose search ends there make a gait of it (`design.unstable_adaptation`)."""
 RHO_ACCEPT = 0.97  # Eq. 7 whose (robust) design has a spectral radius above this is too slow: use "paper+dw"
 DESIGN_TIMESTEP = 1e-3  # s: orbits and Jacobians for the gain design are computed at least this coarse
 PHASE1_TOL = 1e-10  # max-norm residual of a VP + PID stage's orbit
@@ -248,7 +251,7 @@ def cost_weights(typ: np.ndarray, clear_row: np.ndarray | None = None) -> np.nda
 def cost_matrix(A: np.ndarray, typ: np.ndarray, clear_row: np.ndarray | None = None) -> np.ndarray | None:
     """P = sum_k (A^k)' Q A^k (Q as in `transient_cost`): s0' P s0 is the summed squared scaled deviation of the
     linear closed loop from the deviation s0. None if the loop is not stable."""
-    if spectral_radius(A) >= 0.999:
+    if spectral_radius(A) >= RHO_STABLE:
         return None
     Q = cost_weights(typ, clear_row)
     with warnings.catch_warnings():
@@ -268,7 +271,7 @@ def transient_cost(A: np.ndarray, typ: np.ndarray, clear_row: np.ndarray | None 
 def _transient_cost(A: np.ndarray, typ: np.ndarray, Q: np.ndarray) -> float:
     """`transient_cost` with its weights Q made once (`cost_weights`), for the gain searches."""
     rho = spectral_radius(A)
-    if rho >= 0.999:
+    if rho >= RHO_STABLE:
         return 1e6 + rho
     try:
         with np.errstate(all="ignore"):

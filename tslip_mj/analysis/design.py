@@ -5,9 +5,11 @@ and the gains, a value that can be printed and saved (`ControllerDesign`); runni
 1. Target: the orbit of `orbit.solve_orbit` and its Jacobian (on the design model, timestep >= DESIGN_TIMESTEP).
    Adaptation-phase gains (`control_design.choose_phase2_gains`, transient-cost objective in a stated box): the
    paper's Eq. 7 (k_vp, k_xdot0, k_xdot, k_y) unless its spectral radius with these gains is above RHO_ACCEPT,
-   then the "paper+dw" variant (Eq. 7 plus k_w times the step-to-step change of the apex pitch rate). With a
-   second core the two laws' searches run side by side, the second in a forked process (`Background`): the
-   same deterministic searches, so the same gains, in the longer one's wall time.
+   then the "paper+dw" variant (Eq. 7 plus k_w times the step-to-step change of the apex pitch rate) if its gains
+   have a smaller one. With a second core the two laws' searches run side by side, the second in a forked process
+   (`Background`): the same deterministic searches, so the same gains, in the longer one's wall time. Where no
+   gains of the box make the adaptation loop stable with either law (`unstable_adaptation`), the orbit exists but
+   the laws cannot hold it: the design ends there (`ControllerDesign.failure`, starting with UNSTABLE).
 2. Phase 1 (VP + PID, VP on the world vertical at the desired lean, ki = 0, extended Raibert law): the orbits of
    the VP + PID gait along `control_design.PID_LADDER`, and for each the predicted cost of handing over to the
    adaptation phase from it, with the hand-over VP angle that minimises that cost (closed form). Raibert gains
@@ -57,6 +59,7 @@ class StageDesign:
     theta_vp2: float = math.nan  # hand-over VP angle that minimises it
     raibert: object = None
     rho: float = math.nan
+    rho_min: float = math.nan  # the smallest spectral radius the gain search found for this rung
     multipliers: np.ndarray | None = None
 
 
@@ -72,9 +75,10 @@ def design_phase2(
     orbit: Gait, params: TSLIPParams, variant: str = "auto", searches: dict | None = None
 ) -> Phase2Design:
     """Gains of the adaptation phase at the solved orbit (transient-cost objective). Variant "auto": the paper's
-    Eq. 7 unless its spectral radius with these gains is above RHO_ACCEPT (too slow or unstable), then
-    "paper+dw". `searches` keeps each adaptation law's gain search (`control_design.choose_phase2_gains`, a
-    deterministic function of the orbit) for the next call at the same orbit."""
+    Eq. 7 unless its spectral radius with these gains is above RHO_ACCEPT (too slow or unstable) and the
+    "paper+dw" gains have a smaller one, then "paper+dw". `searches` keeps each adaptation law's gain search
+    (`control_design.choose_phase2_gains`, a deterministic function of the orbit) for the next call at the same
+    orbit."""
     J, r = orbit.jacobian, orbit.r_vp
     z = np.array(
         [orbit.apex.y, orbit.apex.x_dot, orbit.apex.theta, orbit.apex.theta_dot, orbit.theta_td, orbit.theta_vp]
@@ -96,6 +100,10 @@ def design_phase2(
         P = cd.phase2_cost_matrix(J, r, g_p, z, params)
         return Phase2Design("paper", g_p, rho_p, rho_p, rho_p_min, None, np.linalg.eigvals(A), P)
     g_d, rho_d, _ = search("paper+dw")
+    if variant == "auto" and rho_d >= rho_p:  # its search ended no faster (it holds Eq. 7 at k_w = 0): keep Eq. 7
+        A = cd.phase2_closed_loop(J, r, g_p)
+        P = cd.phase2_cost_matrix(J, r, g_p, z, params)
+        return Phase2Design("paper", g_p, rho_p, rho_p, rho_p_min, rho_d, np.linalg.eigvals(A), P)
     A = cd.phase2_closed_loop(J, r, g_d)
     P = cd.phase2_cost_matrix(J, r, g_d, z, params)
     return Phase2Design("paper+dw", g_d, rho_d, rho_p, rho_p_min, rho_d, np.linalg.eigvals(A), P)
@@ -239,9 +247,9 @@ def design_phase1(
     for st in run:
         key = (st.pid.kp, st.pid.kd)
         if key not in cache:
-            g, rho, _ = cd.choose_phase1_gains(st.orbit, params)
-            cache[key] = (g, rho, np.linalg.eigvals(cd.phase1_closed_loop(st.orbit, g)))
-        st.raibert, st.rho, st.multipliers = cache[key]
+            g, rho, rho_min = cd.choose_phase1_gains(st.orbit, params)
+            cache[key] = (g, rho, np.linalg.eigvals(cd.phase1_closed_loop(st.orbit, g)), rho_min)
+        st.raibert, st.rho, st.multipliers, st.rho_min = cache[key]
         if st.rho < 1.0:
             out.stages.append(st)
     return out
@@ -373,6 +381,38 @@ class ControllerDesign:
         return self._attempts[k]
 
 
+UNSTABLE = "the linearised loop cannot be made stable"
+"""How the reason starts where no gains of the boxes make a designed loop stable (`unstable_adaptation`,
+`unstable_stages`): the orbit exists, but the controller's laws cannot hold it."""
+
+
+def unstable_adaptation(first: Phase2Design, searches: dict) -> str:
+    """Why no gains of the box make the adaptation loop stable: '' if the a-priori law's gains do, else the smallest
+    spectral radius the gain search found with each law (`control_design.RHO_STABLE` and above: not stable)."""
+    if first.rho < cd.RHO_STABLE:
+        return ""
+    found = {"Eq. 7": first.rho_paper_min}
+    dw = searches.get("paper+dw")
+    if isinstance(dw, tuple):
+        found["Eq. 7 + k_w"] = dw[2]
+    if min(found.values()) < cd.RHO_STABLE:
+        return ""
+    radii = ", ".join(f"{rho:.4g} with {law}" for law, rho in found.items())
+    return (
+        f"{UNSTABLE} in the adaptation phase: the smallest spectral radius the gain search found is {radii} "
+        f"(stable: below {cd.RHO_STABLE:g})"
+    )
+
+
+def unstable_stages(p1: Phase1Design) -> str:
+    """Why an attempt has no phase-1 stage: the smallest spectral radius the gain search found at each PID rung
+    it searched (none below 1)."""
+    radii = ", ".join(
+        f"{st.rho_min:.4g} at PID {st.pid.kp:.4g}/{st.pid.kd:.4g}" for st in p1.ladder if math.isfinite(st.rho_min)
+    )
+    return f"{UNSTABLE} in phase 1: no PID rung's loop made stable by the gain search (smallest radius {radii})"
+
+
 def _key(p1: Phase1Design, variant: str) -> tuple:
     """What makes two attempts the same run: their stages' PIDs and the adaptation law."""
     return tuple((st.pid.kp, st.pid.kd) for st in p1.stages), variant
@@ -416,6 +456,10 @@ def design_controller(
         first = out.phase2(variant)
     finally:
         settle_searches(out._searches)
+    if variant == "auto":
+        out.failure = unstable_adaptation(first, out._searches)
+        if out.failure:
+            return out
     variants = [first.variant]
     if variant == "auto" and r_vp != 0.0:  # the other adaptation law is a fall-back
         variants.append("paper+dw" if first.variant == "paper" else "paper")

@@ -5,7 +5,12 @@ start. `scripts/parameter_sample.py` runs a sample into a folder (resumable) and
 The box: m, J, k, l0, r_HC each within ±30 % of Table I; the lean 0–15°; the bilinear or the linear damper with
 its tabulated c for the speed (`tslip_mj.data.default_damping`); speeds 4–10 m/s; r_VP one of the paper's radii.
 A condition without a periodic orbit is reported as such (with the solver's reason) and counted apart: the
-controller's rate is over the conditions that have a gait to reach.
+controller's rate is over the conditions that have a gait to reach. Of those, a condition whose orbit no gains of
+the design's boxes make stable (`design.UNSTABLE`: the linearised loop of phase 1 or of the adaptation keeps a
+spectral radius of at least 1) is counted apart again: the controller's laws cannot hold that gait. A stabilisable
+condition that the procedure misses from the documented start is run once more from the orbit's own apex and
+touch-down angle (`from_orbit`), which tells a start outside the gait's basin from a controller that cannot reach
+it at all.
 """
 
 from __future__ import annotations
@@ -89,6 +94,20 @@ def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dic
     orbit = res.orbit
     g = res.gait
     proc = g.procedure or {}
+    unstable = unstable_reason(res)
+    from_orbit = None
+    if orbit.ok and not g.ok and not unstable:
+        again = run_paper_procedure(
+            cond.params, cond.speed, cond.r_vp, cond.theta_des, config, start=(orbit.apex, orbit.theta_td),
+            design=res.design,
+        )  # fmt: skip
+        from_orbit = {
+            "reached": bool(again.gait.ok),
+            "status": str(again.gait.status),
+            "reason": again.gait.reason,
+            "variant": again.variant,
+            "steps": int(again.gait.controller_steps),
+        }
     about_orbit = {"status": str(orbit.status), "reason": orbit.reason}
     if orbit.ok:
         about_orbit |= {
@@ -100,6 +119,8 @@ def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dic
         "condition": cond.describe(),
         "orbit": about_orbit,
         "has_orbit": bool(orbit.ok),
+        "stabilisable": bool(orbit.ok) and not unstable,
+        "unstable_reason": unstable,
         "reached": bool(g.ok),
         "status": str(g.status),
         "reason": g.reason,
@@ -109,8 +130,24 @@ def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dic
         "orbit_error": res.orbit_error or None,
         "start": proc.get("start"),
         "attempts": [{k: a.get(k) for k in ATTEMPT_FIELDS} for a in proc.get("attempts", [])],
+        "from_orbit": from_orbit,
         "seconds": round(time.perf_counter() - t0, 2),
     }
+
+
+def unstable_reason(res) -> str:
+    """Why the controller's laws cannot hold this condition's orbit ('' if some designed loop is stable): the
+    design's failure, or every attempt without a phase-1 stage, when that is for `design.UNSTABLE`."""
+    from .design import UNSTABLE
+
+    if not res.orbit.ok:
+        return ""
+    if res.design is not None and res.design.failure.startswith(UNSTABLE):
+        return res.design.failure
+    reasons = [a.get("reason", "") for a in res.attempts]
+    if reasons and all(r.startswith(UNSTABLE) for r in reasons):
+        return reasons[0]
+    return ""
 
 
 def run_sample(n: int, out, seed: int = 0, workers: int = 1, on_done=None) -> dict:
@@ -156,14 +193,21 @@ def _box_dict() -> dict:
 
 
 def rates(outcomes: list[dict]) -> dict:
-    """Counts with their denominators: orbits found / conditions, reached / conditions with an orbit."""
+    """Counts with their denominators: orbits found / conditions, stabilisable / with an orbit, reached / with an
+    orbit and / stabilisable, and the stabilisable misses reached from the orbit's own apex."""
     n = len(outcomes)
     with_orbit = [o for o in outcomes if o["has_orbit"]]
+    stabilisable = [o for o in with_orbit if o.get("stabilisable", True)]
     reached = [o for o in with_orbit if o["reached"]]
+    missed = [o for o in stabilisable if not o["reached"]]
     return {
         "conditions": n,
         "with_orbit": len(with_orbit),
+        "stabilisable": len(stabilisable),
         "reached": len(reached),
         "reached_fraction_of_orbits": len(reached) / len(with_orbit) if with_orbit else math.nan,
+        "reached_fraction_of_stabilisable": len(reached) / len(stabilisable) if stabilisable else math.nan,
         "first_attempt": sum(o["first_attempt"] for o in reached),
+        "missed_stabilisable": len(missed),
+        "missed_reached_from_orbit": sum(bool((o.get("from_orbit") or {}).get("reached")) for o in missed),
     }

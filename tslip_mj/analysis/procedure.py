@@ -34,7 +34,7 @@ from ..core.params import SimConfig, TSLIPParams
 from ..core.sim import Simulation
 from ..core.status import Status
 from . import control_design as cd
-from .design import ControllerDesign, Phase1Design, Phase2Design, design_controller
+from .design import ControllerDesign, Phase1Design, Phase2Design, design_controller, unstable_stages
 from .gait import Gait
 from .loop import Run, drive
 from .orbit import ReturnMap, gait_metrics, return_map_jacobian
@@ -194,7 +194,7 @@ def run_paper_procedure(
                     "mode": att.mode,
                     **pass_fields(mode),
                     "status": Status.NOT_CONVERGED,
-                    "reason": "no stable phase-1 stage (no PID rung's loop made stable by the gain search)",
+                    "reason": unstable_stages(att.phase1),
                     "steps": [],
                 }  # fmt: skip
             )
