@@ -81,7 +81,7 @@ def test_an_adaptation_loop_no_gains_make_stable_is_named_with_each_laws_radius(
     from tslip_mj.analysis.design import UNSTABLE, unstable_adaptation
 
     why = unstable_adaptation(_phase2(0.99999, 2.2963), {"paper+dw": (None, 0.99999, 0.99999)})
-    assert why.startswith(UNSTABLE) and "2.296 with Eq. 7" in why and "1 with Eq. 7 + k_w" in why
+    assert why.startswith(UNSTABLE) and "2.2963 with Eq. 7" in why and "1.0000 with Eq. 7 + k_w" in why
     assert unstable_adaptation(_phase2(0.95, 2.2963), {}) == ""  # the a-priori law's gains are stable
     assert unstable_adaptation(_phase2(0.9995, 0.98), {"paper+dw": (None, 0.9995, 0.9995)}) == ""  # Eq. 7's can be
 

@@ -397,7 +397,7 @@ def unstable_adaptation(first: Phase2Design, searches: dict) -> str:
         found["Eq. 7 + k_w"] = dw[2]
     if min(found.values()) < cd.RHO_STABLE:
         return ""
-    radii = ", ".join(f"{rho:.4g} with {law}" for law, rho in found.items())
+    radii = ", ".join(f"{rho:.4f} with {law}" for law, rho in found.items())
     return (
         f"{UNSTABLE} in the adaptation phase: the smallest spectral radius the gain search found is {radii} "
         f"(stable: below {cd.RHO_STABLE:g})"
@@ -408,7 +408,7 @@ def unstable_stages(p1: Phase1Design) -> str:
     """Why an attempt has no phase-1 stage: the smallest spectral radius the gain search found at each PID rung
     it searched (none below 1)."""
     radii = ", ".join(
-        f"{st.rho_min:.4g} at PID {st.pid.kp:.4g}/{st.pid.kd:.4g}" for st in p1.ladder if math.isfinite(st.rho_min)
+        f"{st.rho_min:.4f} at PID {st.pid.kp:.4g}/{st.pid.kd:.4g}" for st in p1.ladder if math.isfinite(st.rho_min)
     )
     return f"{UNSTABLE} in phase 1: no PID rung's loop made stable by the gain search (smallest radius {radii})"
 
