@@ -5,6 +5,7 @@ counted from controller.csv."""
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 
 from ...study.controller_table import CONTROLLER_TABLE_FILE, PURE_EQ7_STEPS, read_controller_table, summary
@@ -66,7 +67,7 @@ def _why_not(rows: list[dict], run: str) -> str:
     fails = [r for r in rows if not r[f"{run}_reached"] and not (run == "pure_eq7" and r["r_vp"] == 0.0)]
     if not fails:
         return ""
-    kinds = Counter((r[f"{run}_reason"] or r[f"{run}_status"] or "-").split(";")[0][:90] for r in fails)
+    kinds = Counter(_kind(r[f"{run}_reason"] or r[f"{run}_status"] or "-") for r in fails)
     return "Why not: " + "; ".join(f"{n} × {k}" for k, n in kinds.most_common()) + "."
 
 
@@ -103,3 +104,9 @@ def controller_section(rows: list[dict] | None, commits: list[str] | None = None
         if why:
             out += ["", why]
     return out
+
+
+def _kind(reason: str) -> str:
+    """The kind of a reason, for counting alike ones together: its first part, without the numbers of the
+    condition (an unstable loop's radii)."""
+    return re.sub(r" \(smallest radius [^)]*\)", "", reason.split(";")[0])[:120]
