@@ -2,7 +2,7 @@
 each ±30 % of Table I), leans 0-15 deg, both damping laws, speeds 4-10 m/s and the paper's VP radii, each solved and
 run from the documented start (`tslip_mj.analysis.parameter_sample`). Resumable: rerun with the same arguments.
 
-    python scripts/parameter_sample.py --n 32 --out results/parameter-sample
+    python scripts/parameter_sample.py --n 64 --out results/parameter-sample
 """
 
 from __future__ import annotations
