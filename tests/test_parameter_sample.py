@@ -112,3 +112,16 @@ def test_a_sampled_orbit_no_pid_rung_holds_is_recorded_as_not_stabilisable():
     radius = float(rec["unstable_reason"].split("smallest radius ")[1].split(" ")[0])
     assert radius > 1.0
     assert rec["from_orbit"] is None and rates([rec])["stabilisable"] == 0
+
+
+@pytest.mark.slow
+def test_a_miss_next_to_the_clearance_edge_is_rerun_from_its_orbit_and_reached_there():
+    """4.0 m/s, r_VP -0.2 (sample seed 0, condition 9): the orbit's foot clears the ground by 0.48 mm at the apex.
+    From the documented start (1 cm of clearance) every attempt loses its apex in phase 1; the record then runs the
+    same design from the orbit's own apex and touch-down angle, and there it reaches the orbit."""
+    rec = run_condition(sample_conditions(32, seed=0)[9])
+    assert rec["has_orbit"] and rec["stabilisable"] and not rec["reached"]
+    assert 0.0 < rec["orbit"]["apex_clearance_mm"] < 1.0
+    assert rec["from_orbit"]["reached"] and rec["from_orbit"]["status"] == "ok" and rec["from_orbit"]["steps"] > 0
+    r = rates([rec])
+    assert (r["stabilisable"], r["reached"], r["missed_stabilisable"], r["missed_reached_from_orbit"]) == (1, 0, 1, 1)
