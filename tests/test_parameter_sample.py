@@ -80,10 +80,12 @@ def _phase2(rho: float, rho_paper_min: float):
 def test_an_adaptation_loop_no_gains_make_stable_is_named_with_each_laws_radius():
     from tslip_mj.analysis.design import UNSTABLE, unstable_adaptation
 
-    why = unstable_adaptation(_phase2(0.99999, 2.2963), {"paper+dw": (None, 0.99999, 0.99999)})
+    unstable = {"paper+dw": (None, 0.99999, 0.99999)}
+    why = unstable_adaptation(_phase2(0.99999, 2.2963), unstable, 0.2)
     assert why.startswith(UNSTABLE) and "2.2963 with Eq. 7" in why and "1.0000 with Eq. 7 + k_w" in why
-    assert unstable_adaptation(_phase2(0.95, 2.2963), {}) == ""  # the a-priori law's gains are stable
-    assert unstable_adaptation(_phase2(0.9995, 0.98), {"paper+dw": (None, 0.9995, 0.9995)}) == ""  # Eq. 7's can be
+    assert unstable_adaptation(_phase2(0.99999, 2.2963), unstable, 0.0) == ""  # at the CoM no adaptation runs
+    assert unstable_adaptation(_phase2(0.95, 2.2963), {}, 0.2) == ""  # the a-priori law's gains are stable
+    assert unstable_adaptation(_phase2(0.9995, 0.98), {"paper+dw": (None, 0.9995, 0.9995)}, 0.2) == ""  # Eq. 7's
 
 
 @pytest.mark.slow

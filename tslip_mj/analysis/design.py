@@ -386,10 +386,11 @@ UNSTABLE = "the linearised loop cannot be made stable"
 `unstable_stages`): the orbit exists, but the controller's laws cannot hold it."""
 
 
-def unstable_adaptation(first: Phase2Design, searches: dict) -> str:
-    """Why no gains of the box make the adaptation loop stable: '' if the a-priori law's gains do, else the smallest
-    spectral radius the gain search found with each law (`control_design.RHO_STABLE` and above: not stable)."""
-    if first.rho < cd.RHO_STABLE:
+def unstable_adaptation(first: Phase2Design, searches: dict, r_vp: float) -> str:
+    """Why no gains of the box make the adaptation loop stable: '' if the a-priori law's gains do (or the VP is at
+    the CoM, where no adaptation phase runs), else the smallest spectral radius the gain search found with each law
+    (`control_design.RHO_STABLE` and above: not stable)."""
+    if r_vp == 0.0 or first.rho < cd.RHO_STABLE:
         return ""
     found = {"Eq. 7": first.rho_paper_min}
     dw = searches.get("paper+dw")
@@ -457,7 +458,7 @@ def design_controller(
     finally:
         settle_searches(out._searches)
     if variant == "auto":
-        out.failure = unstable_adaptation(first, out._searches)
+        out.failure = unstable_adaptation(first, out._searches, r_vp)
         if out.failure:
             return out
     variants = [first.variant]
