@@ -61,7 +61,7 @@ def test_rates_count_the_stabilisable_orbits_and_the_misses_reached_from_the_orb
             "reached": False,
             "first_attempt": False,
             "from_orbit": {"reached": True},
-        },  # fmt: skip
+        },
         {"has_orbit": False, "stabilisable": False, "reached": False, "first_attempt": False},
     ]
     r = rates(outcomes)

@@ -94,19 +94,18 @@ def design_phase2(
             done[law] = cd.choose_phase2_gains(J, r, law, z, params)
         return done[law]
 
+    def made(law: str, g: cd.Phase2Gains, rho: float, rho_dw: float | None) -> Phase2Design:
+        A = cd.phase2_closed_loop(J, r, g)
+        P = cd.phase2_cost_matrix(J, r, g, z, params)
+        return Phase2Design(law, g, rho, rho_p, rho_p_min, rho_dw, np.linalg.eigvals(A), P)
+
     g_p, rho_p, rho_p_min = search("paper")
     if r == 0.0 or variant == "paper" or (variant == "auto" and rho_p <= cd.RHO_ACCEPT):
-        A = cd.phase2_closed_loop(J, r, g_p)
-        P = cd.phase2_cost_matrix(J, r, g_p, z, params)
-        return Phase2Design("paper", g_p, rho_p, rho_p, rho_p_min, None, np.linalg.eigvals(A), P)
+        return made("paper", g_p, rho_p, None)
     g_d, rho_d, _ = search("paper+dw")
     if variant == "auto" and rho_d >= rho_p:  # its search ended no faster (it holds Eq. 7 at k_w = 0): keep Eq. 7
-        A = cd.phase2_closed_loop(J, r, g_p)
-        P = cd.phase2_cost_matrix(J, r, g_p, z, params)
-        return Phase2Design("paper", g_p, rho_p, rho_p, rho_p_min, rho_d, np.linalg.eigvals(A), P)
-    A = cd.phase2_closed_loop(J, r, g_d)
-    P = cd.phase2_cost_matrix(J, r, g_d, z, params)
-    return Phase2Design("paper+dw", g_d, rho_d, rho_p, rho_p_min, rho_d, np.linalg.eigvals(A), P)
+        return made("paper", g_p, rho_p, rho_d)
+    return made("paper+dw", g_d, rho_d, rho_d)
 
 
 class Background:

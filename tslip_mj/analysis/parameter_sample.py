@@ -98,9 +98,14 @@ def run_condition(cond: SampleCondition, config: SimConfig | None = None) -> dic
     from_orbit = None
     if orbit.ok and not g.ok and not unstable:
         again = run_paper_procedure(
-            cond.params, cond.speed, cond.r_vp, cond.theta_des, config, start=(orbit.apex, orbit.theta_td),
+            cond.params,
+            cond.speed,
+            cond.r_vp,
+            cond.theta_des,
+            config,
+            start=(orbit.apex, orbit.theta_td),
             design=res.design,
-        )  # fmt: skip
+        )
         from_orbit = {
             "reached": bool(again.gait.ok),
             "status": str(again.gait.status),
